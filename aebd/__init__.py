@@ -1,0 +1,3 @@
+"""aebd: autonomous emergency braking daemon (TTC* partial and full braking)."""
+
+__version__ = "0.1.0"
