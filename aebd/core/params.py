@@ -100,10 +100,10 @@ class TyreParams:
 
     road_friction: float = 1.0
     nominal_load_n: float = 4500.0
-    p_cx1: float = 1.65
+    p_cx1: float = 1.6
     p_dx1: float = 1.0
     p_dx2: float = -0.08
-    p_ex1: float = 0.3
+    p_ex1: float = 0.6
     p_kx1: float = 21.0
     p_kx2: float = 13.0
     p_kx3: float = -0.4
