@@ -1,0 +1,119 @@
+"""TTC*: the first positive root of the predicted gap (Eq. 1-2), plain and stop-aware.
+
+Relative quantities are lead minus ego. The predicted gap is
+``s(t) = s0 + v t + a t^2 / 2``; TTC* is its smallest positive root, ``math.inf`` when there
+is none. The root is computed in its rationalised form ``2 s0 / (-v + sqrt(v^2 - 2 a s0))``,
+which equals the paper's ``(-v - sqrt(D)) / a`` for ``a != 0`` and tends continuously to
+``-s0 / v`` as ``a -> 0``: there is no special case (and no jump) around ``a = 0``. For
+``v > 0`` (only possible with ``a < 0``) the equivalent ``(v + sqrt(D)) / -a`` is used, which
+avoids the cancellation of ``-v + sqrt(D)``.
+"""
+
+from __future__ import annotations
+
+import math
+
+_isfinite = math.isfinite
+_sqrt = math.sqrt
+_inf = math.inf
+
+
+def ttc_star(gap_m: float, rel_speed_mps: float, rel_accel_mps2: float) -> float:
+    """TTC* in s of Eq. 2; ``math.inf`` when no collision is predicted.
+
+    ``gap_m <= 0`` returns 0.0 (already touching). Raises ``ValueError`` on a non-finite
+    input (the state machine checks its inputs first and goes to FAULT instead).
+    """
+    if not (_isfinite(gap_m) and _isfinite(rel_speed_mps) and _isfinite(rel_accel_mps2)):
+        raise ValueError(
+            f"ttc_star needs finite inputs, got gap_m={gap_m!r}, "
+            f"rel_speed_mps={rel_speed_mps!r}, rel_accel_mps2={rel_accel_mps2!r}"
+        )
+    return _ttc_unchecked(gap_m, rel_speed_mps, rel_accel_mps2)
+
+
+def _ttc_unchecked(s0: float, v: float, a: float) -> float:
+    """:func:`ttc_star` without the finiteness check (callers have checked)."""
+    if s0 <= 0.0:
+        return 0.0
+    if a > 0.0:
+        # Opening parabola: needs closing speed and a non-negative discriminant.
+        if v >= 0.0:
+            return _inf
+        disc = v * v - 2.0 * a * s0
+        if disc < 0.0:
+            return _inf
+        return 2.0 * s0 / (-v + _sqrt(disc))  # D == 0: the double root -v/a = -2 s0/v
+    if a == 0.0:
+        return -s0 / v if v < 0.0 else _inf
+    # a < 0: D = v^2 + 2|a| s0 > v^2, one positive root always.
+    disc = v * v - 2.0 * a * s0
+    if v > 0.0:
+        return (v + _sqrt(disc)) / -a
+    return 2.0 * s0 / (-v + _sqrt(disc))
+
+
+def _clamp_speed(speed_mps: float) -> float:
+    return speed_mps if speed_mps > 0.0 else 0.0
+
+
+def _stop_time_s(speed_mps: float, accel_mps2: float) -> float:
+    """Time at which a vehicle moving at ``speed_mps >= 0`` stops; inf if it never does."""
+    if accel_mps2 < 0.0:
+        return speed_mps / -accel_mps2
+    return _inf
+
+
+def ttc_star_stop_aware(
+    gap_m: float,
+    rel_speed_mps: float,
+    rel_accel_mps2: float,
+    ego_speed_mps: float,
+    ego_accel_mps2: float,
+) -> float:
+    """TTC* in s where each vehicle stops at zero speed instead of reversing.
+
+    Lead absolute motion is ego + relative. Each vehicle keeps its constant acceleration
+    until its speed reaches zero and then stands still; a vehicle with a non-positive speed
+    and a non-positive acceleration is standing (negative speeds are clamped to zero: no
+    vehicle is modelled as reversing). The time axis is split at the stop times; in each
+    phase the gap is a quadratic, and the first phase with a root gives TTC*.
+    Raises ``ValueError`` on a non-finite input.
+    """
+    values = (gap_m, rel_speed_mps, rel_accel_mps2, ego_speed_mps, ego_accel_mps2)
+    if not all(_isfinite(x) for x in values):
+        raise ValueError(f"ttc_star_stop_aware needs finite inputs, got {values!r}")
+    if gap_m <= 0.0:
+        return 0.0
+    v_ego = _clamp_speed(ego_speed_mps)
+    v_lead = _clamp_speed(ego_speed_mps + rel_speed_mps)
+    a_ego = ego_accel_mps2
+    a_lead = ego_accel_mps2 + rel_accel_mps2
+    if v_ego == 0.0 and a_ego <= 0.0:
+        a_ego = 0.0
+    if v_lead == 0.0 and a_lead <= 0.0:
+        a_lead = 0.0
+    stop_ego = _stop_time_s(v_ego, a_ego)
+    stop_lead = _stop_time_s(v_lead, a_lead)
+    breaks = sorted(t for t in (stop_ego, stop_lead) if t < _inf)
+    t_k = 0.0
+    s_k = gap_m
+    for t_end in [*breaks, _inf]:
+        v_rel = v_lead - v_ego
+        a_rel = a_lead - a_ego
+        root = _ttc_unchecked(s_k, v_rel, a_rel)
+        if t_k + root <= t_end:
+            return t_k + root
+        # Advance every quantity to the end of the phase, then stop whoever stops there.
+        dt = t_end - t_k
+        s_k += v_rel * dt + 0.5 * a_rel * dt * dt
+        v_ego = _clamp_speed(v_ego + a_ego * dt)
+        v_lead = _clamp_speed(v_lead + a_lead * dt)
+        if t_end >= stop_ego:
+            v_ego, a_ego = 0.0, 0.0
+        if t_end >= stop_lead:
+            v_lead, a_lead = 0.0, 0.0
+        t_k = t_end
+        if s_k <= 0.0:  # touched exactly at the break (rounding)
+            return t_k
+    return _inf

@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Set up, then run every check: ruff (lint), mypy (strict), pytest (all tests, the
+# closed-loop and the real-kernel vcan bench included). Fails if any of them fails.
+set -uo pipefail
+cd "$(dirname "$0")/.."
+bash tools/setup.sh || exit 1
+
+status=0
+echo "== ruff check"
+.venv/bin/ruff check . || status=1
+echo "== mypy"
+.venv/bin/mypy || status=1
+echo "== pytest"
+.venv/bin/python -m pytest "$@"
+rc=$?
+if [ $rc -ne 0 ]; then status=1; fi
+if [ $status -ne 0 ]; then echo "FAILED (ruff, mypy or pytest)"; fi
+exit $status
