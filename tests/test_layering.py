@@ -65,7 +65,7 @@ def test_core_is_pure() -> None:
 
 
 def test_physics_is_plain_math() -> None:
-    allowed = ("__future__", "math", "aebd.physics", "aebd.core.params")
+    allowed = ("__future__", "math", "typing", "aebd.physics", "aebd.core.params")
     assert _violations("aebd/physics", allowed, ()) == []
 
 

@@ -89,18 +89,24 @@ def ttc_star_stop_aware(
     v_lead = _clamp_speed(ego_speed_mps + rel_speed_mps)
     a_ego = ego_accel_mps2
     a_lead = ego_accel_mps2 + rel_accel_mps2
+    # The relative motion is used as given until somebody stops (no rounding from
+    # recomputing lead - ego); it is recomputed from the absolute motions after a change.
+    v_rel = rel_speed_mps
+    a_rel = rel_accel_mps2
+    if v_ego != ego_speed_mps or v_lead != ego_speed_mps + rel_speed_mps:
+        v_rel = v_lead - v_ego
     if v_ego == 0.0 and a_ego <= 0.0:
         a_ego = 0.0
+        a_rel = a_lead - a_ego
     if v_lead == 0.0 and a_lead <= 0.0:
         a_lead = 0.0
+        a_rel = a_lead - a_ego
     stop_ego = _stop_time_s(v_ego, a_ego)
     stop_lead = _stop_time_s(v_lead, a_lead)
     breaks = sorted(t for t in (stop_ego, stop_lead) if t < _inf)
     t_k = 0.0
     s_k = gap_m
     for t_end in [*breaks, _inf]:
-        v_rel = v_lead - v_ego
-        a_rel = a_lead - a_ego
         root = _ttc_unchecked(s_k, v_rel, a_rel)
         if t_k + root <= t_end:
             return t_k + root
@@ -113,6 +119,8 @@ def ttc_star_stop_aware(
             v_ego, a_ego = 0.0, 0.0
         if t_end >= stop_lead:
             v_lead, a_lead = 0.0, 0.0
+        v_rel = v_lead - v_ego
+        a_rel = a_lead - a_ego
         t_k = t_end
         if s_k <= 0.0:  # touched exactly at the break (rounding)
             return t_k

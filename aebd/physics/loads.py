@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
-from aebd.core.params import VehicleParams
+if TYPE_CHECKING:
+    from aebd.core.params import VehicleParams
 
 
 def drag_force_n(speed_mps: float, vehicle: VehicleParams) -> float:

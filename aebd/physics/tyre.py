@@ -5,13 +5,23 @@ braking. :func:`braking_force_n` returns the force that the road exerts on the t
 the direction of travel (a braking force, positive for positive slip; the curve is odd, so a
 driving slip gives a negative braking force, i.e. traction). A simulator that uses a
 forward-positive longitudinal force takes ``Fx = -braking_force_n(kappa, Fz)``.
+
+The inverses (:func:`peak_slip`, :func:`slip_for_braking_force`) use Newton's method
+safeguarded by a bisection bracket, so they are fast enough for the controller's replan
+(a few iterations instead of fifty) and never leave the bracket.
 """
 
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
-from aebd.core.params import TyreParams
+if TYPE_CHECKING:
+    from aebd.core.params import TyreParams
+
+_atan = math.atan
+_sin = math.sin
+_cos = math.cos
 
 
 def _coefficients(fz_n: float, tyre: TyreParams) -> tuple[float, float, float, float]:
@@ -31,30 +41,43 @@ def braking_force_n(slip: float, fz_n: float, tyre: TyreParams) -> float:
         return 0.0
     b, c, d_n, e = _coefficients(fz_n, tyre)
     bx = b * slip
-    return d_n * math.sin(c * math.atan(bx - e * (bx - math.atan(bx))))
+    return d_n * _sin(c * _atan(bx - e * (bx - _atan(bx))))
+
+
+def _peak_x(c: float, e: float) -> float:
+    """x = B*kappa at the force peak: ``(1 - E) x + E atan(x) = tan(pi / (2 C))``.
+
+    The left side is increasing in x for E <= 1 (derivative ``1 - E x^2 / (1 + x^2) > 0``).
+    """
+    target = math.tan(math.pi / (2.0 * c))
+    lo, hi = 0.0, 1.0
+    while (1.0 - e) * hi + e * _atan(hi) < target:
+        lo, hi = hi, 2.0 * hi
+        if hi > 1e9:
+            return hi
+    x = 0.5 * (lo + hi)
+    for _ in range(60):
+        g = (1.0 - e) * x + e * _atan(x) - target
+        if g < 0.0:
+            lo = x
+        else:
+            hi = x
+        dg = 1.0 - e + e / (1.0 + x * x)
+        x_new = x - g / dg
+        if not lo < x_new < hi:
+            x_new = 0.5 * (lo + hi)
+        if abs(x_new - x) <= 1e-14 * (1.0 + abs(x)):
+            return x_new
+        x = x_new
+    return x
 
 
 def peak_slip(fz_n: float, tyre: TyreParams) -> float:
-    """Slip ratio of the force peak: the end of the stable branch of the curve.
-
-    Where ``C * atan(B k - E (B k - atan(B k))) = pi / 2``; solved by bisection on the
-    monotonic inner function (valid for ``E <= 1``).
-    """
+    """Slip ratio of the force peak: the end of the stable branch of the curve (at most 1)."""
     b, c, _, e = _coefficients(max(fz_n, 1.0), tyre)
-    target = math.tan(math.pi / (2.0 * c))  # inner argument at the peak
-    lo, hi = 0.0, 1.0
-    def inner(k: float) -> float:
-        bx = b * k
-        return bx - e * (bx - math.atan(bx))
-    if inner(hi) <= target:
-        return hi
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        if inner(mid) < target:
-            lo = mid
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
+    if b <= 0.0:
+        return 1.0
+    return min(_peak_x(c, e) / b, 1.0)
 
 
 def slip_for_braking_force(force_n: float, fz_n: float, tyre: TyreParams) -> tuple[float, bool]:
@@ -67,14 +90,29 @@ def slip_for_braking_force(force_n: float, fz_n: float, tyre: TyreParams) -> tup
         return 0.0, True
     sign = 1.0 if force_n >= 0.0 else -1.0
     f_abs = abs(force_n)
+    b, c, d_n, e = _coefficients(fz_n, tyre)
     k_peak = peak_slip(fz_n, tyre)
     if f_abs >= braking_force_n(k_peak, fz_n, tyre):
         return sign * k_peak, True
+    if f_abs == 0.0:
+        return 0.0, False
     lo, hi = 0.0, k_peak
-    for _ in range(50):
-        mid = 0.5 * (lo + hi)
-        if braking_force_n(mid, fz_n, tyre) < f_abs:
-            lo = mid
+    k = min(f_abs / (b * c * d_n), 0.5 * k_peak)  # linear (slip-stiffness) first guess
+    for _ in range(60):
+        bx = b * k
+        u = bx - e * (bx - _atan(bx))
+        phi = c * _atan(u)
+        g = d_n * _sin(phi) - f_abs
+        if g < 0.0:
+            lo = k
         else:
-            hi = mid
-    return sign * 0.5 * (lo + hi), False
+            hi = k
+        du = b * (1.0 - e) + e * b / (1.0 + bx * bx)
+        dg = d_n * _cos(phi) * c / (1.0 + u * u) * du
+        k_new = k - g / dg if dg > 0.0 else 0.5 * (lo + hi)
+        if not lo < k_new < hi:
+            k_new = 0.5 * (lo + hi)
+        if abs(k_new - k) <= 1e-13 * k_peak:
+            return sign * k_new, False
+        k = k_new
+    return sign * k, False

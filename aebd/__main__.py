@@ -1,0 +1,7 @@
+"""``python -m aebd``."""
+
+import sys
+
+from aebd.cli import main
+
+sys.exit(main())

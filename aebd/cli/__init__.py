@@ -1,0 +1,62 @@
+"""The ``aebd`` command line: one module per subcommand, each with ``add_subparser``.
+
+Adding a subcommand is one line in :data:`SUBCOMMANDS`; a module listed there that does
+not exist (yet) is skipped, so ``replay`` appears as soon as ``aebd/cli/replay.py`` does.
+Each ``add_subparser(subparsers)`` registers its parser and sets ``func(args) -> int``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+import aebd
+
+#: Subcommand modules under ``aebd.cli``, in the order ``--help`` lists them.
+SUBCOMMANDS: tuple[str, ...] = (
+    "run",
+    "check_config",
+    "replay",  # aebd/cli/replay.py (another module owner); skipped while absent
+)
+
+
+def _add_subcommands(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    for name in SUBCOMMANDS:
+        try:
+            module = importlib.import_module(f"{__name__}.{name}")
+        except ModuleNotFoundError as err:
+            if err.name == f"{__name__}.{name}":
+                continue  # not written yet
+            raise
+        module.add_subparser(subparsers)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="aebd",
+        description="Autonomous emergency braking daemon (TTC* partial and full braking).",
+    )
+    parser.add_argument("--version", action="version", version=f"aebd {aebd.__version__}")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    _add_subcommands(subparsers)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``aebd`` console script; returns the exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(list(argv) if argv is not None else None)
+    except SystemExit as exc:  # argparse: --help, --version, usage errors (exit 2)
+        return int(exc.code) if isinstance(exc.code, int) else 2
+    func = getattr(args, "func", None)
+    if func is None:
+        parser.print_usage(sys.stderr)
+        print("aebd: error: a command is required", file=sys.stderr)
+        return 2
+    try:
+        return int(func(args))
+    except KeyboardInterrupt:
+        return 130

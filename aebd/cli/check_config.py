@@ -1,0 +1,51 @@
+"""``aebd check-config FILE``: validate a configuration without touching the bus."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from aebd.config import AebdConfig, ConfigError, load_config
+
+
+def add_subparser(subparsers: Any) -> None:
+    p: argparse.ArgumentParser = subparsers.add_parser(
+        "check-config",
+        help="validate a configuration file",
+        description="Print OK and a summary (exit 0), or one line per error (exit 2).",
+    )
+    p.add_argument("file", type=Path, metavar="FILE")
+    p.set_defaults(func=_check)
+
+
+def summary(config: AebdConfig) -> list[str]:
+    bus = config.bus
+    alg = config.controller.algorithm
+    veh = config.controller.vehicle
+    return [
+        f"bus: interface={bus.interface or '(unset)'} channel={bus.channel or '(unset)'} "
+        f"clock={bus.clock} bus_args={dict(bus.bus_args)}",
+        f"inputs: radar_period_s={config.inputs.radar_period_s:g}",
+        f"runtime: status every {config.runtime.status_period_cycles} cycles, spin margin "
+        f"{config.runtime.spin_margin_us} us, realtime_priority="
+        f"{config.runtime.realtime_priority}, mlock={config.runtime.mlock}, "
+        f"gc_freeze={config.runtime.gc_freeze}, log_level={config.runtime.log_level}",
+        f"algorithm: ttc_brake_s={alg.ttc_brake_s:g} ttc_emerg_s={alg.ttc_emerg_s:g} "
+        f"control_period_s={alg.control_period_s:g} profile={alg.pressure_profile}",
+        f"vehicle: mass_kg={veh.mass_kg:g} rolling_radius_m={veh.rolling_radius_m:g}",
+    ]
+
+
+def _check(args: argparse.Namespace) -> int:
+    try:
+        config = load_config(args.file)
+    except ConfigError as err:
+        for line in err.errors:
+            print(line, file=sys.stderr)
+        return 2
+    print(f"OK {args.file}")
+    for line in summary(config):
+        print(f"  {line}")
+    return 0

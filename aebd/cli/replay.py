@@ -1,0 +1,111 @@
+"""``aebd replay FILE [--out FILE] [--compare] [--config FILE] [--dbc FILE] [--clock MODE]``.
+
+Feeds the logged input frames through the control cycle with the log's time as the clock
+(see :mod:`aebd.replay.engine`), writes the replayed frames with ``--out`` and, with
+``--compare``, checks the replayed AEB_BRAKE_CMD / AEB_STATUS against the logged ones.
+
+Exit status: 0 replayed (and, with ``--compare``, identical), 1 the outputs diverge, 2 a bad
+or unreadable log, bad arguments, or nothing to compare.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from aebd.codec import CodecError, load_database
+from aebd.config import AebdConfig, ConfigError, load_config
+from aebd.logs import LogError
+from aebd.replay.engine import CLOCK_MODES, ClockMode
+from aebd.replay.runner import replay_file
+
+EXIT_OK = 0
+EXIT_DIVERGED = 1
+EXIT_BAD = 2
+
+_PROG = "aebd replay"
+
+
+def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
+    """Register ``replay`` on an ``argparse`` subparsers object (cantools style)."""
+    parser: argparse.ArgumentParser = subparsers.add_parser(
+        "replay",
+        help="replay a CAN log through the controller offline (deterministic)",
+        description=__doc__.split("\n\n")[1] if __doc__ else None,
+    )
+    _arguments(parser)
+    parser.set_defaults(func=run, handler=run)
+    return parser
+
+
+def _arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("file", type=Path, help="log to replay (.log candump -L, .log.gz, "
+                        ".asc, .blf)")
+    parser.add_argument("--out", type=Path, metavar="FILE",
+                        help="write the fed inputs and the replayed outputs to this log")
+    parser.add_argument("--compare", action="store_true",
+                        help="compare replayed AEB_BRAKE_CMD/AEB_STATUS with the logged ones")
+    parser.add_argument("--config", type=Path, metavar="FILE", help="aebd TOML configuration")
+    parser.add_argument("--dbc", type=Path, metavar="FILE", help="DBC (default: the project's)")
+    parser.add_argument("--clock", choices=("auto", *CLOCK_MODES), default="auto",
+                        help="auto (default): lockstep if the log has SIM_CLOCK, else at "
+                        "each logged AEB_BRAKE_CMD, else every control period")
+    parser.add_argument("--max-reported", type=int, default=5, metavar="N",
+                        help="bad lines reported one by one (the rest are counted)")
+
+
+def _error(text: str) -> int:
+    print(f"{_PROG}: error: {text}", file=sys.stderr)
+    return EXIT_BAD
+
+
+def run(args: argparse.Namespace) -> int:
+    """The handler: replay ``args.file``; returns the exit status."""
+    try:
+        config = load_config(args.config) if args.config is not None else AebdConfig()
+    except ConfigError as exc:
+        return _error("; ".join(exc.errors))
+    try:
+        db = load_database(args.dbc)
+    except CodecError as exc:
+        return _error(str(exc))
+    if args.out is not None and args.out.resolve() == args.file.resolve():
+        return _error(f"--out {args.out} is the log being replayed")
+    clock: ClockMode | None = None if args.clock == "auto" else args.clock
+    try:
+        outcome = replay_file(args.file, config, db, clock=clock, out=args.out,
+                              compare=args.compare, max_reported=args.max_reported)
+    except LogError as exc:
+        return _error(str(exc))
+    except KeyboardInterrupt:
+        return _error("interrupted")
+    for line in outcome.report_lines():
+        print(line)
+    if outcome.stopped_early and not outcome.frames_read:
+        return EXIT_BAD
+    if not args.compare:
+        return EXIT_OK
+    cmp = outcome.comparison
+    assert cmp is not None
+    for line in cmp.summary_lines():
+        print(line)
+    if cmp.frames_compared == 0:
+        return _error(f"{args.file}: no AEB_BRAKE_CMD/AEB_STATUS in the log to compare with")
+    if cmp.first is not None:
+        print(f"DIVERGED: {cmp.first.describe()}")
+        return EXIT_DIVERGED
+    print(f"MATCH: {cmp.frames_compared} output frames identical bit for bit")
+    return EXIT_OK
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m aebd.cli.replay``: the subcommand on its own."""
+    parser = argparse.ArgumentParser(prog=_PROG, description=__doc__)
+    _arguments(parser)
+    return run(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,54 @@
+"""``aebd run``: the daemon (ICD "Command line")."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from aebd.runtime.bus import BusArgError, parse_bus_args
+from aebd.runtime.daemon import EXIT_USAGE, RunOptions, run_daemon
+from aebd.runtime.logsetup import setup_logging
+
+
+def add_subparser(subparsers: Any) -> None:
+    p: argparse.ArgumentParser = subparsers.add_parser(
+        "run",
+        help="run the AEB controller on a CAN bus",
+        description="Run the AEB controller. Command-line bus options override the "
+        "configuration file's [bus] section. Exit 0 on SIGTERM/SIGINT, 1 if the bus "
+        "cannot be opened, 2 on a configuration or usage error.",
+    )
+    p.add_argument("--config", type=Path, metavar="FILE",
+                   help="TOML configuration (default: built-in defaults)")
+    p.add_argument("--dbc", type=Path, metavar="FILE", help="DBC file (default: dbc/aeb.dbc)")
+    p.add_argument("--interface", metavar="NAME",
+                   help="python-can interface: socketcan, virtual, udp_multicast, ...")
+    p.add_argument("--channel", metavar="NAME", help="channel of the interface, e.g. vcan0")
+    p.add_argument("--bus-arg", action="append", default=[], metavar="KEY=VALUE",
+                   help="keyword for can.Bus (int, float, bool where it looks like one); "
+                   "repeatable")
+    p.add_argument("--clock", choices=("monotonic", "bus"),
+                   help="monotonic: 500 Hz real time; bus: one cycle per SIM_CLOCK (lockstep)")
+    p.add_argument("--log", type=Path, metavar="FILE",
+                   help="record every received and sent frame (.log candump, .asc, .blf)")
+    p.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    log = setup_logging()
+    try:
+        bus_args = parse_bus_args(args.bus_arg)
+    except BusArgError as err:
+        log.error("%s", err)
+        return EXIT_USAGE
+    opts = RunOptions(
+        config_path=args.config,
+        dbc_path=args.dbc,
+        interface=args.interface,
+        channel=args.channel,
+        bus_args=bus_args,
+        clock=args.clock,
+        log_path=args.log,
+    )
+    return run_daemon(opts)

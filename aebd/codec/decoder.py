@@ -1,0 +1,116 @@
+"""Decoding a frame into its message dataclass; never raises, whatever the bytes.
+
+Checks, in this order: known id (``UNKNOWN_ID``), DLC 8 (``BAD_DLC``), CRC (``BAD_CRC``),
+counter value 15 (``BAD_COUNTER_VALUE``), every signal's raw value inside the DBC's
+``[min|max]``, which covers the ICD range (``OUT_OF_RANGE``). SIM_CLOCK has no CRC or
+counter. The message is given only with ``OK``; ``detail`` says what was wrong otherwise.
+
+The statuses after ``BAD_COUNTER_VALUE`` are never produced by :func:`decode`; they are the
+receiver's verdicts returned by :meth:`aebd.codec.RxMonitor.on_frame`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+from . import icd
+from .crc import crc8_sae_j1850
+from .database import AebDatabase, MessageTable
+from .messages import Message
+
+
+class DecodeStatus(Enum):
+    OK = "ok"
+    UNKNOWN_ID = "unknown_id"
+    BAD_DLC = "bad_dlc"
+    BAD_CRC = "bad_crc"
+    OUT_OF_RANGE = "out_of_range"
+    BAD_COUNTER_VALUE = "bad_counter_value"  # COUNTER = 15, never sent
+    # Receiver verdicts (RxMonitor.on_frame only):
+    COUNTER_ERROR = "counter_error"  # did not advance by exactly one (mod 15)
+    MESSAGE_INVALID = "message_invalid"  # good frame, but the message is invalid (error count)
+    IMPERSONATION = "impersonation"  # one of our own ids, which we did not send
+
+
+@dataclass(frozen=True, slots=True)
+class DecodeResult:
+    """``message`` is set only when ``status`` is OK; ``counter`` when the CRC was good."""
+
+    status: DecodeStatus
+    message: Message | None
+    counter: int | None
+    detail: str = ""
+
+
+_OK = DecodeStatus.OK
+_UNKNOWN = DecodeResult(DecodeStatus.UNKNOWN_ID, None, None, "unknown frame id")
+
+
+def decode(
+    db: AebDatabase, arbitration_id: int, data: bytes | bytearray | memoryview
+) -> DecodeResult:
+    """Decode one frame; see the module docstring for the checks. Never raises."""
+    try:
+        table = db.by_id.get(arbitration_id)
+    except TypeError:  # unhashable id
+        return _UNKNOWN
+    if table is None:
+        return _UNKNOWN
+    if type(data) is not bytes:
+        if not isinstance(data, bytearray | memoryview):
+            return DecodeResult(DecodeStatus.BAD_DLC, None, None, "data is not bytes")
+        data = bytes(data)
+    if len(data) != table.dlc:
+        return DecodeResult(
+            DecodeStatus.BAD_DLC, None, None, f"{table.name}: DLC {len(data)}, expected {table.dlc}"
+        )
+    return decode_table(table, data)
+
+
+def decode_table(table: MessageTable, data: bytes) -> DecodeResult:
+    """Decode ``data`` (bytes of the right length) as ``table``'s message."""
+    word = int.from_bytes(data, "little")
+    counter: int | None = None
+    if table.e2e:
+        crc = crc8_sae_j1850(table.crc_prefix + data[1:])
+        if crc != data[0]:
+            return DecodeResult(
+                DecodeStatus.BAD_CRC, None, None,
+                f"{table.name}: CRC {data[0]:#04x}, expected {crc:#04x}",
+            )
+        counter = data[1] & 0x0F
+        if counter >= icd.COUNTER_MODULO:
+            return DecodeResult(
+                DecodeStatus.BAD_COUNTER_VALUE, None, counter, f"{table.name}: COUNTER 15"
+            )
+    values: list[bool | int | float] = []
+    append = values.append
+    for shift, mask, sign_limit, raw_min, raw_max, scale, offset, kind in table.unpack:
+        raw = (word >> shift) & mask
+        if sign_limit and raw >= sign_limit:
+            raw -= mask + 1
+        if raw < raw_min or raw > raw_max:
+            return _out_of_range(table, word, counter)
+        if kind == 0:
+            append(raw * scale + offset)
+        elif kind == 1:
+            append(raw * scale + offset != 0)
+        else:
+            append(round(raw * scale + offset))
+    return DecodeResult(_OK, table.cls(*values), counter)  # type: ignore[arg-type]
+
+
+def _out_of_range(table: MessageTable, word: int, counter: int | None) -> DecodeResult:
+    """The result for the first signal of ``word`` outside its DBC range (slow path)."""
+    for s in table.signals:
+        raw = (word >> s.shift) & s.mask
+        if s.signed and raw > s.cap_max:
+            raw -= s.mask + 1
+        if not s.raw_min <= raw <= s.raw_max:
+            return DecodeResult(
+                DecodeStatus.OUT_OF_RANGE, None, counter,
+                f"{table.name}.{s.signal}: {raw * s.scale + s.offset:g} outside "
+                f"{s.raw_min * s.scale + s.offset:g}..{s.raw_max * s.scale + s.offset:g}",
+            )
+    raise AssertionError("unreachable: _out_of_range called on an in-range frame")

@@ -1,0 +1,86 @@
+"""Plausibility of the inputs the core is given: ranges of the ICD, finiteness, fault bits.
+
+One comparison per value in the usual case: ``lo <= x <= hi`` is False for NaN and for
+infinities, so the range check also rejects non-finite values; the reason is worked out
+only when a check fails.
+"""
+
+from __future__ import annotations
+
+import math
+
+from aebd.core.types import FAULT_STATE_MASK, FaultFlags, Inputs
+
+#: (field, low, high) from the ICD signal ranges, checked on every cycle.
+_ALWAYS: tuple[tuple[str, float, float], ...] = (
+    ("ego_speed_mps", 0.0, 100.0),
+    ("ego_accel_mps2", -20.0, 20.0),
+    ("brake_pressure_mpa", 0.0, 25.0),
+    ("road_grade_pct", -30.0, 30.0),
+    ("drive_torque_nm", -5000.0, 5000.0),
+    ("accel_pedal_pct", 0.0, 100.0),
+)
+#: Checked only while ``lead_valid``: a lead that is not there has meaningless values.
+_LEAD: tuple[tuple[str, float, float], ...] = (
+    ("gap_m", 0.0, 400.0),
+    ("rel_speed_mps", -60.0, 60.0),
+    ("rel_accel_mps2", -20.0, 20.0),
+)
+_WHEEL_MAX_RADPS = 250.0
+_TOL = 1e-6
+
+_FLAG_NAMES: tuple[tuple[FaultFlags, str], ...] = (
+    (FaultFlags.RADAR_STALE, "radar_stale"),
+    (FaultFlags.WHEEL_SPEEDS_STALE, "wheel_speeds_stale"),
+    (FaultFlags.EGO_MOTION_STALE, "ego_motion_stale"),
+    (FaultFlags.MESSAGE_INVALID, "message_invalid"),
+    (FaultFlags.IMPLAUSIBLE, "implausible"),
+    (FaultFlags.IMPERSONATION, "impersonation"),
+)
+_MASK = int(FAULT_STATE_MASK)
+
+
+def _bad(name: str, value: float) -> str:
+    if not math.isfinite(value):
+        return f"fault:non_finite:{name}"
+    return f"fault:range:{name}"
+
+
+def _is_number(x: object) -> bool:
+    return isinstance(x, float | int) and not isinstance(x, bool)
+
+
+def fault_reason(inputs: Inputs, now_s: float, last_now_s: float) -> str | None:
+    """The FAULT reason for these inputs, or None when they are usable."""
+    if not (_is_number(now_s) and math.isfinite(now_s)):
+        return "fault:non_finite:now_s"
+    if now_s < last_now_s:  # False while last_now_s is nan (first cycle)
+        return "fault:time_backwards"
+    flags = inputs.fault_flags
+    if not isinstance(flags, int):
+        return "fault:type:fault_flags"
+    if flags & _MASK:
+        for bit, name in _FLAG_NAMES:
+            if flags & bit:
+                return f"fault:{name}"
+    try:
+        for name, lo, hi in _ALWAYS:
+            x = getattr(inputs, name)
+            if not lo - _TOL <= x <= hi + _TOL:
+                return _bad(name, x)
+        for i, w in enumerate(inputs.wheel_speeds_radps):
+            if not -_TOL <= w <= _WHEEL_MAX_RADPS + _TOL:
+                return _bad(f"wheel_speeds_radps[{i}]", w)
+        if len(inputs.wheel_speeds_radps) != 4:
+            return "fault:type:wheel_speeds_radps"
+        if inputs.lead_valid:
+            for name, lo, hi in _LEAD:
+                x = getattr(inputs, name)
+                if not lo - _TOL <= x <= hi + _TOL:
+                    return _bad(name, x)
+            t = inputs.lead_sample_time_s
+            if not -math.inf < t < math.inf:
+                return _bad("lead_sample_time_s", t)
+    except TypeError:  # a value that is not a number at all (caller bug): a fault, no raise
+        return "fault:type:inputs"
+    return None

@@ -1,0 +1,138 @@
+"""Lead-vehicle acceleration history and its second-order extrapolation (section 2.2.1).
+
+The lead's absolute acceleration ``a_L = ego_accel + rel_accel`` is recorded once per new
+radar sample (keyed by ``lead_sample_time_s``) over a window of ``lead_history_s``. At a
+replan, a least-squares polynomial in time is fitted: second order with at least three
+samples spread over at least two distinct times, first order with two, a constant with one.
+The polynomial is evaluated (in time measured from the plan start) and clamped to
+``[lead_accel_min_mps2, lead_accel_max_mps2]`` by :class:`LeadExtrapolation`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+#: Hard cap on the number of stored samples (a 2 ms radar over 0.2 s gives 100).
+MAX_LEAD_SAMPLES = 256
+
+
+@dataclass(frozen=True, slots=True)
+class LeadHistory:
+    """Sample times (s, caller clock) and lead absolute accelerations (m/s^2), oldest first."""
+
+    times_s: tuple[float, ...] = ()
+    accels_mps2: tuple[float, ...] = ()
+
+
+EMPTY_HISTORY = LeadHistory()
+
+
+def add_sample(
+    history: LeadHistory, time_s: float, accel_mps2: float, window_s: float
+) -> LeadHistory:
+    """Append one sample and drop those older than ``window_s`` before it (and over the cap)."""
+    times = history.times_s
+    if times and time_s <= times[-1]:
+        return history  # not a new radar sample (or a clock going backwards: ignore it)
+    times = (*times, time_s)
+    accels = (*history.accels_mps2, accel_mps2)
+    oldest_s = time_s - window_s - 1e-9
+    first = 0
+    n = len(times)
+    while first < n - 1 and (times[first] < oldest_s or n - first > MAX_LEAD_SAMPLES):
+        first += 1
+    if first:
+        times = times[first:]
+        accels = accels[first:]
+    return LeadHistory(times, accels)
+
+
+@dataclass(frozen=True, slots=True)
+class LeadExtrapolation:
+    """``a_L(tau) = clamp(b0 + b1 tau + b2 tau^2)``, tau from the plan start (s)."""
+
+    b0: float
+    b1: float
+    b2: float
+    accel_min_mps2: float
+    accel_max_mps2: float
+
+    def accel_mps2(self, tau_s: float) -> float:
+        a = self.b0 + tau_s * (self.b1 + tau_s * self.b2)
+        if a < self.accel_min_mps2:
+            return self.accel_min_mps2
+        if a > self.accel_max_mps2:
+            return self.accel_max_mps2
+        return a
+
+
+def _solve3(m: list[list[float]], r: list[float]) -> tuple[float, float, float] | None:
+    """Gaussian elimination with partial pivoting on a 3x3 system; None if singular."""
+    a = [[*row, r[i]] for i, row in enumerate(m)]
+    tol = 1e-10 * max(abs(m[0][0]), abs(m[1][1]), abs(m[2][2]))
+    for col in range(3):
+        piv = max(range(col, 3), key=lambda i: abs(a[i][col]))
+        if abs(a[piv][col]) <= tol:
+            return None
+        a[col], a[piv] = a[piv], a[col]
+        for i in range(col + 1, 3):
+            f = a[i][col] / a[col][col]
+            for j in range(col, 4):
+                a[i][j] -= f * a[col][j]
+    x2 = a[2][3] / a[2][2]
+    x1 = (a[1][3] - a[1][2] * x2) / a[1][1]
+    x0 = (a[0][3] - a[0][1] * x1 - a[0][2] * x2) / a[0][0]
+    return x0, x1, x2
+
+
+def fit_lead(
+    history: LeadHistory,
+    t0_s: float,
+    accel_min_mps2: float,
+    accel_max_mps2: float,
+    fallback_accel_mps2: float,
+) -> LeadExtrapolation:
+    """Least-squares polynomial of the history in ``tau = t - t0_s``, clamped on evaluation.
+
+    With no sample at all, the constant ``fallback_accel_mps2`` (the current measurement).
+    Times are scaled by the window length for conditioning; a (near-)singular quadratic
+    system falls back to the linear fit.
+    """
+    times = history.times_s
+    accels = history.accels_mps2
+    n = len(times)
+    if n == 0:
+        return LeadExtrapolation(fallback_accel_mps2, 0.0, 0.0, accel_min_mps2, accel_max_mps2)
+    if n == 1:
+        return LeadExtrapolation(accels[0], 0.0, 0.0, accel_min_mps2, accel_max_mps2)
+    span_s = times[-1] - times[0]
+    if span_s <= 0.0:
+        mean = sum(accels) / n
+        return LeadExtrapolation(mean, 0.0, 0.0, accel_min_mps2, accel_max_mps2)
+    scale = 1.0 / span_s
+    s0 = float(n)
+    s1 = s2 = s3 = s4 = 0.0
+    r0 = r1 = r2 = 0.0
+    for t, a in zip(times, accels, strict=True):
+        x = (t - t0_s) * scale
+        x2 = x * x
+        s1 += x
+        s2 += x2
+        s3 += x2 * x
+        s4 += x2 * x2
+        r0 += a
+        r1 += a * x
+        r2 += a * x2
+    if n >= 3:
+        sol = _solve3([[s0, s1, s2], [s1, s2, s3], [s2, s3, s4]], [r0, r1, r2])
+        if sol is not None:
+            b0, b1, b2 = sol
+            return LeadExtrapolation(
+                b0, b1 * scale, b2 * scale * scale, accel_min_mps2, accel_max_mps2
+            )
+    det = s0 * s2 - s1 * s1
+    if abs(det) < 1e-300:
+        return LeadExtrapolation(r0 / n, 0.0, 0.0, accel_min_mps2, accel_max_mps2)
+    b1 = (s0 * r1 - s1 * r0) / det
+    b0 = (r0 - b1 * s1) / s0
+    return LeadExtrapolation(b0, b1 * scale, 0.0, accel_min_mps2, accel_max_mps2)

@@ -1,0 +1,349 @@
+"""The zone state machine (Fig. 3, 5, 10) and the control step.
+
+``step(params, state, inputs, now_s) -> (state, outputs)`` is pure: time comes in as
+``now_s``, nothing is read from a clock or a bus, and no input makes it raise (bad inputs
+are a FAULT with a reason). Plan and ramp timers compare elapsed time with a half-period
+tolerance, so a 0.5 s plan at 2 ms lasts exactly 250 cycles.
+"""
+
+from __future__ import annotations
+
+import math
+
+from aebd.core.checks import fault_reason
+from aebd.core.lead import EMPTY_HISTORY, LeadHistory, add_sample, fit_lead
+from aebd.core.params import ControllerParams
+from aebd.core.profiles import Cubic, extrapolate, release_profile
+from aebd.core.recovery import RecoveryPlan, command_mpa, plan_recovery
+from aebd.core.state import ControllerState
+from aebd.core.ttc import _ttc_unchecked, ttc_star_stop_aware
+from aebd.core.types import AebMode, AebState, Inputs, Outputs
+
+_INF = math.inf
+_NAN = math.nan
+STANDBY = AebState.STANDBY
+RECOVERY = AebState.PARTIAL_RECOVERY
+RELEASE = AebState.PARTIAL_RELEASE
+FULL = AebState.FULL
+INHIBITED = AebState.INHIBITED
+FAULT = AebState.FAULT
+_BRAKING = (RECOVERY, RELEASE, FULL)
+
+
+def _ttc_now(params: ControllerParams, inputs: Inputs) -> float:
+    if not inputs.lead_valid:
+        return _INF
+    if params.algorithm.stop_aware_ttc:
+        return ttc_star_stop_aware(
+            inputs.gap_m,
+            inputs.rel_speed_mps,
+            inputs.rel_accel_mps2,
+            inputs.ego_speed_mps,
+            inputs.ego_accel_mps2,
+        )
+    return _ttc_unchecked(inputs.gap_m, inputs.rel_speed_mps, inputs.rel_accel_mps2)
+
+
+def _inhibit_reason(params: ControllerParams, inputs: Inputs, prev: AebState) -> str | None:
+    """Why AEB is inhibited now (None: it is not). The brake pedal does not cancel FULL."""
+    if not inputs.aeb_switch_on:
+        return "switch_off"
+    if inputs.accel_pedal_pct >= params.algorithm.accel_pedal_override_pct:
+        return "accel_override"
+    if inputs.brake_pedal and prev != FULL:
+        return "driver_brake"
+    return None
+
+
+def _release_cubic(params: ControllerParams, start_mpa: float) -> Cubic:
+    alg = params.algorithm
+    if alg.pressure_profile == "step":
+        return Cubic(0.0, 0.0, 0.0, 0.0, alg.release_time_s)
+    return release_profile(max(start_mpa, 0.0), alg.release_time_s)
+
+
+class _Tick:
+    """Scratch values of one cycle (a plain object, never stored)."""
+
+    __slots__ = (
+        "fcw_allowed",
+        "mode",
+        "p_cmd",
+        "p_des",
+        "plan",
+        "ramp",
+        "ramp_t0",
+        "reason",
+        "state",
+    )
+
+    def __init__(self) -> None:
+        self.state = STANDBY
+        self.reason = ""
+        self.mode = AebMode.NONE
+        self.p_des = 0.0
+        self.p_cmd = 0.0
+        self.plan: RecoveryPlan | None = None
+        self.ramp: Cubic | None = None
+        self.ramp_t0 = _NAN
+        self.fcw_allowed = True
+
+
+def _eval_ramp(
+    params: ControllerParams, k: _Tick, ramp: Cubic, t0_s: float, now_s: float
+) -> bool:
+    """Apply the release cubic; False (and nothing set) once it has run out."""
+    alg = params.algorithm
+    tau = now_s - t0_s
+    if tau >= ramp.duration_s - 0.5 * alg.control_period_s:
+        return False
+    tau = tau if tau > 0.0 else 0.0
+    p, cmd = command_mpa(
+        ramp,
+        tau,
+        alg.hydraulic_time_constant_s,
+        alg.max_pressure_mpa,
+        alg.pressure_profile == "step",
+    )
+    k.ramp, k.ramp_t0, k.p_des, k.p_cmd, k.mode = ramp, t0_s, p, cmd, AebMode.RELEASE
+    return True
+
+
+def _start_ramp(params: ControllerParams, st: ControllerState, k: _Tick, now_s: float) -> None:
+    start = extrapolate(st.pressure_1_mpa, st.pressure_2_mpa)
+    _eval_ramp(params, k, _release_cubic(params, start), now_s, now_s)
+
+
+def _eval_plan(params: ControllerParams, k: _Tick, plan: RecoveryPlan, now_s: float) -> None:
+    alg = params.algorithm
+    tau = now_s - plan.t0_s
+    tau = tau if tau > 0.0 else 0.0
+    p, cmd = command_mpa(
+        plan.pressure,
+        tau,
+        alg.hydraulic_time_constant_s,
+        alg.max_pressure_mpa,
+        alg.pressure_profile == "step",
+    )
+    k.plan, k.p_des, k.p_cmd, k.mode = plan, p, cmd, AebMode.RECOVERY
+    k.state, k.reason = RECOVERY, "ttc<ttc_brake"
+
+
+def _new_plan(
+    params: ControllerParams,
+    st: ControllerState,
+    k: _Tick,
+    inputs: Inputs,
+    now_s: float,
+    ttc_s: float,
+    ttc_slope: float,
+    history: LeadHistory,
+) -> None:
+    alg = params.algorithm
+    lead = fit_lead(
+        history,
+        now_s,
+        alg.lead_accel_min_mps2,
+        alg.lead_accel_max_mps2,
+        inputs.ego_accel_mps2 + inputs.rel_accel_mps2,
+    )
+    plan = plan_recovery(
+        params,
+        now_s,
+        ttc_s,
+        ttc_slope,
+        inputs.gap_m,
+        inputs.rel_speed_mps,
+        inputs.ego_speed_mps,
+        lead,
+        inputs.drive_torque_nm,
+        inputs.road_grade_pct,
+        extrapolate(st.pressure_1_mpa, st.pressure_2_mpa),
+    )
+    _eval_plan(params, k, plan, now_s)
+
+
+def _full(params: ControllerParams, k: _Tick) -> None:
+    p = params.algorithm.full_brake_pressure_mpa
+    k.state, k.reason, k.mode, k.p_des, k.p_cmd = FULL, "ttc<ttc_emerg", AebMode.FULL, p, p
+
+
+def _zones(
+    params: ControllerParams,
+    st: ControllerState,
+    k: _Tick,
+    inputs: Inputs,
+    now_s: float,
+    ttc_s: float,
+    ttc_slope: float,
+    history: LeadHistory,
+) -> None:
+    """Fig. 3/5/10 from the previous state (INHIBITED/FAULT already mapped back)."""
+    alg = params.algorithm
+    prev = st.state
+    half = 0.5 * alg.control_period_s
+    if prev in (INHIBITED, FAULT):
+        prev = RELEASE if st.ramp is not None else STANDBY
+    if prev == FULL:
+        if not inputs.lead_valid:
+            exit_reason = "no_lead"
+        elif inputs.rel_speed_mps > 0.0:
+            exit_reason = "rel_speed>0"
+        else:
+            _full(params, k)
+            return
+        # Step off (no release after full braking) and evaluate again as from STANDBY.
+        if ttc_s < alg.ttc_emerg_s:
+            _full(params, k)
+        elif ttc_s < alg.ttc_brake_s:
+            _new_plan(params, st, k, inputs, now_s, ttc_s, ttc_slope, history)
+        else:
+            k.state, k.reason = STANDBY, exit_reason
+        return
+    if ttc_s < alg.ttc_emerg_s:
+        _full(params, k)
+        return
+    if prev == RECOVERY and st.plan is not None:
+        plan = st.plan
+        if now_s - plan.t0_s < plan.pressure.duration_s - half:
+            _eval_plan(params, k, plan, now_s)
+        elif ttc_s < alg.ttc_brake_s:
+            _new_plan(params, st, k, inputs, now_s, ttc_s, ttc_slope, history)
+        else:
+            _start_ramp(params, st, k, now_s)
+            k.state, k.reason = RELEASE, "recovered" if inputs.lead_valid else "no_lead"
+        return
+    if ttc_s < alg.ttc_brake_s:
+        _new_plan(params, st, k, inputs, now_s, ttc_s, ttc_slope, history)
+        return
+    if prev == RELEASE and st.ramp is not None:
+        if _eval_ramp(params, k, st.ramp, st.ramp_t0_s, now_s):
+            k.state = RELEASE
+            k.reason = st.reason if st.state == RELEASE else "release"
+        else:
+            k.state, k.reason = STANDBY, "released"
+        return
+    k.state = STANDBY
+    k.reason = st.reason if st.state == STANDBY else ("no_lead" if not inputs.lead_valid
+                                                       else "clear")
+
+
+def _override(
+    params: ControllerParams, st: ControllerState, k: _Tick, now_s: float, state: AebState,
+    reason: str,
+) -> None:
+    """INHIBITED/FAULT: never start braking; ramp out a braking in progress smoothly."""
+    k.state, k.reason = state, reason
+    if st.state in (RECOVERY, FULL):
+        _start_ramp(params, st, k, now_s)
+    elif st.ramp is not None:
+        _eval_ramp(params, k, st.ramp, st.ramp_t0_s, now_s)
+
+
+def step(
+    params: ControllerParams, state: ControllerState, inputs: Inputs, now_s: float
+) -> tuple[ControllerState, Outputs]:
+    """One control cycle. Pure; never raises on any input (bad input -> FAULT with reason)."""
+    try:
+        return _step(params, state, inputs, now_s)
+    except Exception as exc:  # the last line of defence: never raise
+        return _internal_fault(params, state, now_s, f"fault:internal:{type(exc).__name__}")
+
+
+def _internal_fault(
+    params: ControllerParams, st: ControllerState, now_s: float, reason: str
+) -> tuple[ControllerState, Outputs]:
+    """A FAULT with zero command, used only if the core itself failed (a bug)."""
+    last = now_s if isinstance(now_s, float) and math.isfinite(now_s) else st.last_now_s
+    new = ControllerState(
+        FAULT, reason, AebMode.NONE, last, _INF, _NAN, _INF, _NAN, EMPTY_HISTORY, 0.0, 0.0,
+        None, None, _NAN, False, _NAN,
+    )
+    del params
+    return new, Outputs(0.0, False, AebMode.NONE, FAULT, _INF, False, reason)
+
+
+def _step(
+    params: ControllerParams, st: ControllerState, inputs: Inputs, now_s: float
+) -> tuple[ControllerState, Outputs]:
+    alg = params.algorithm
+    k = _Tick()
+    fault = fault_reason(inputs, now_s, st.last_now_s)
+    if fault is not None:
+        if fault == "fault:non_finite:now_s":
+            return _internal_fault(params, st, now_s, fault)
+        _override(params, st, k, now_s, FAULT, fault)
+        ttc_s = _INF
+        ttc_rec = (st.ttc_s, st.ttc_time_s, st.ttc_prev_s, st.ttc_prev_time_s)
+        history = st.lead_history
+        k.fcw_allowed = False
+    else:
+        ttc_s = _ttc_now(params, inputs)
+        # TTC* and lead-acceleration samples, one per new radar sample.
+        if inputs.lead_valid:
+            t_sample = inputs.lead_sample_time_s
+            if st.ttc_time_s == st.ttc_time_s and t_sample <= st.ttc_time_s:
+                ttc_rec = (st.ttc_s, st.ttc_time_s, st.ttc_prev_s, st.ttc_prev_time_s)
+                history = st.lead_history
+            else:
+                ttc_rec = (ttc_s, t_sample, st.ttc_s, st.ttc_time_s)
+                history = add_sample(
+                    st.lead_history,
+                    t_sample,
+                    inputs.ego_accel_mps2 + inputs.rel_accel_mps2,
+                    alg.lead_history_s,
+                )
+        else:
+            ttc_rec = (_INF, _NAN, _INF, _NAN)
+            history = EMPTY_HISTORY
+        inhibit = _inhibit_reason(params, inputs, st.state)
+        if inhibit is not None:
+            _override(params, st, k, now_s, INHIBITED, inhibit)
+        else:
+            _zones(params, st, k, inputs, now_s, ttc_s, _ttc_slope(alg.ttc_max_s, ttc_rec),
+                   history)
+    # Forward collision warning: TTC* below ttc_fcw or braking because of TTC*, held.
+    fcw = False
+    fcw_since = _NAN
+    if k.fcw_allowed:
+        if ttc_s < alg.ttc_fcw_s or k.state == RECOVERY or k.state == FULL:
+            fcw = True
+            fcw_since = st.fcw_since_s if st.fcw else now_s
+        elif st.fcw and now_s - st.fcw_since_s < alg.fcw_min_on_s - 0.5 * alg.control_period_s:
+            fcw = True
+            fcw_since = st.fcw_since_s
+    mode = k.mode
+    new = ControllerState(
+        k.state,
+        k.reason,
+        mode,
+        now_s,
+        ttc_rec[0],
+        ttc_rec[1],
+        ttc_rec[2],
+        ttc_rec[3],
+        history,
+        k.p_des,
+        st.pressure_1_mpa,
+        k.plan,
+        k.ramp,
+        k.ramp_t0,
+        fcw,
+        fcw_since,
+    )
+    out = Outputs(k.p_cmd, mode != AebMode.NONE, mode, k.state, ttc_s, fcw, k.reason)
+    return new, out
+
+
+def _ttc_slope(ttc_max_s: float, rec: tuple[float, float, float, float]) -> float:
+    """(TTC*(t0) - TTC*(t_prev)) / (t0 - t_prev) over the last two radar samples.
+
+    Both samples are clamped to ``ttc_max_s`` first (an infinite TTC* is "at least
+    ttc_max_s"); no previous sample gives a zero slope.
+    """
+    ttc, t, ttc_prev, t_prev = rec
+    if not (t == t and t_prev == t_prev) or t <= t_prev:
+        return 0.0
+    a = ttc if ttc < ttc_max_s else ttc_max_s
+    b = ttc_prev if ttc_prev < ttc_max_s else ttc_max_s
+    return (a - b) / (t - t_prev)

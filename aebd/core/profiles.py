@@ -1,0 +1,74 @@
+"""The three cubic profiles of the paper (plain floats, tau measured from the profile start).
+
+- TTC recovery profile (section 2.2.1): Hermite cubic with given end values and slopes.
+- Recovery pressure (Eq. 10-11): ``P = p0 + c2 tau^2 + c3 tau^3`` with zero end slopes and a
+  prescribed integral over the plan.
+- Release pressure (Eq. 12): from ``p0`` with zero slope to 0 with zero slope.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True, slots=True)
+class Cubic:
+    """``c0 + c1 tau + c2 tau^2 + c3 tau^3`` on ``0 <= tau <= duration_s``."""
+
+    c0: float
+    c1: float
+    c2: float
+    c3: float
+    duration_s: float
+
+    def value(self, tau_s: float) -> float:
+        return self.c0 + tau_s * (self.c1 + tau_s * (self.c2 + tau_s * self.c3))
+
+    def slope(self, tau_s: float) -> float:
+        return self.c1 + tau_s * (2.0 * self.c2 + 3.0 * tau_s * self.c3)
+
+    def integral(self, tau_s: float) -> float:
+        """Integral of the cubic from 0 to ``tau_s``."""
+        t = tau_s
+        return t * (self.c0 + t * (self.c1 / 2.0 + t * (self.c2 / 3.0 + t * self.c3 / 4.0)))
+
+
+def hermite_cubic(
+    start_value: float, start_slope: float, end_value: float, end_slope: float, duration_s: float
+) -> Cubic:
+    """The cubic with the given values and slopes at ``tau = 0`` and ``tau = duration_s``."""
+    t = duration_s
+    dy = end_value - start_value
+    c2 = (3.0 * dy - (2.0 * start_slope + end_slope) * t) / (t * t)
+    c3 = (-2.0 * dy + (start_slope + end_slope) * t) / (t * t * t)
+    return Cubic(start_value, start_slope, c2, c3, duration_s)
+
+
+def ttc_profile(
+    ttc_start_s: float, ttc_slope: float, ttc_target_s: float, duration_s: float
+) -> Cubic:
+    """TTC(tau): TTC(0) = TTC*(t0), TTC'(0) = ``ttc_slope``, TTC(T) = target, TTC'(T) = 0."""
+    return hermite_cubic(ttc_start_s, ttc_slope, ttc_target_s, 0.0, duration_s)
+
+
+def pressure_profile(start_mpa: float, integral_mpas: float, duration_s: float) -> Cubic:
+    """Eq. 10-11: P(0) = p0, P'(0) = 0, P'(T) = 0 and the integral over [0, T] prescribed.
+
+    ``P = p0 + c2 tau^2 + c3 tau^3``; ``P'(T) = 0`` gives ``c3 = -2 c2 / (3 T)``; then
+    ``int_0^T P = p0 T + c2 T^3 / 6`` gives ``c2 = 6 (J - p0 T) / T^3``.
+    """
+    t = duration_s
+    c2 = 6.0 * (integral_mpas - start_mpa * t) / (t * t * t)
+    c3 = -2.0 * c2 / (3.0 * t)
+    return Cubic(start_mpa, 0.0, c2, c3, duration_s)
+
+
+def release_profile(start_mpa: float, duration_s: float) -> Cubic:
+    """Eq. 12: ``p0 (1 - 3 u^2 + 2 u^3)``, ``u = tau / T``: zero slopes, zero at the end."""
+    t = duration_s
+    return Cubic(start_mpa, 0.0, -3.0 * start_mpa / (t * t), 2.0 * start_mpa / (t * t * t), t)
+
+
+def extrapolate(last: float, before_last: float) -> float:
+    """Linear extrapolation one period ahead: ``2 P(t0 - dt) - P(t0 - 2 dt)``."""
+    return 2.0 * last - before_last

@@ -1,0 +1,69 @@
+"""The controller's state between two control cycles (a frozen, slotted dataclass)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from aebd.core.lead import EMPTY_HISTORY, LeadHistory
+from aebd.core.params import ControllerParams
+from aebd.core.profiles import Cubic
+from aebd.core.recovery import RecoveryPlan
+from aebd.core.types import AebMode, AebState
+
+
+@dataclass(frozen=True, slots=True)
+class ControllerState:
+    """Everything :func:`aebd.core.step` remembers from one cycle to the next.
+
+    - ``ttc_s``/``ttc_time_s`` and ``ttc_prev_s``/``ttc_prev_time_s``: TTC* at the last two
+      radar samples (times on the caller's clock; ``nan`` when there is none), for the slope
+      of the TTC profile.
+    - ``pressure_1_mpa``, ``pressure_2_mpa``: the desired actual pressure of the last and the
+      last-but-one cycle (for the extrapolated start values of Eq. 11-12).
+    - ``plan``: the recovery plan in force (PARTIAL_RECOVERY), else None.
+    - ``ramp``/``ramp_t0_s``: the release cubic in force (PARTIAL_RELEASE, or the ramp-out of
+      a braking interrupted by INHIBITED/FAULT), else None.
+    - ``fcw``/``fcw_since_s``: the warning and the time it was raised.
+    """
+
+    state: AebState
+    reason: str
+    mode: AebMode
+    last_now_s: float
+    ttc_s: float
+    ttc_time_s: float
+    ttc_prev_s: float
+    ttc_prev_time_s: float
+    lead_history: LeadHistory
+    pressure_1_mpa: float
+    pressure_2_mpa: float
+    plan: RecoveryPlan | None
+    ramp: Cubic | None
+    ramp_t0_s: float
+    fcw: bool
+    fcw_since_s: float
+
+
+def initial_state(params: ControllerParams) -> ControllerState:
+    """STANDBY, no history, no braking (``params`` is taken for future use and symmetry)."""
+    del params
+    nan = math.nan
+    return ControllerState(
+        state=AebState.STANDBY,
+        reason="init",
+        mode=AebMode.NONE,
+        last_now_s=nan,
+        ttc_s=math.inf,
+        ttc_time_s=nan,
+        ttc_prev_s=math.inf,
+        ttc_prev_time_s=nan,
+        lead_history=EMPTY_HISTORY,
+        pressure_1_mpa=0.0,
+        pressure_2_mpa=0.0,
+        plan=None,
+        ramp=None,
+        ramp_t0_s=nan,
+        fcw=False,
+        fcw_since_s=nan,
+    )

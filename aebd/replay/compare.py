@@ -1,0 +1,207 @@
+"""Comparing replayed AEB outputs with the logged ones, signal by signal.
+
+Both sides are queued per message and paired in order. Each frame carries the cycle it
+belongs to: a replayed frame its cycle number (the SIM_TICK in lockstep), a logged frame the
+cycle of the clock event before it (the last SIM_CLOCK, or the AEB_BRAKE_CMD it follows).
+A logged frame is paired with a replayed one of the same cycle or the one before (a logged
+answer may arrive one cycle late); frames left without partner are counted as unmatched,
+not as mismatches. A logged frame that repeats the previous logged frame of its message byte
+for byte is a repeated answer (a repeated SIM_CLOCK) and is not compared again.
+
+A mismatch is reported per DBC signal (CRC and COUNTER included, so matching means bit for
+bit); bits outside every signal show up as the pseudo-signal ``payload``.
+"""
+
+from __future__ import annotations
+
+from collections import Counter, deque
+from dataclasses import dataclass, field
+from typing import Any
+
+#: Pending frames kept per side and message before the oldest is given up as unmatched.
+MAX_PENDING = 64
+
+
+@dataclass(frozen=True, slots=True)
+class Where:
+    """A position in the replay: the cycle (SIM_TICK in lockstep), its time and log line."""
+
+    cycle: int
+    t_s: float
+    line: int | None = None
+    tick: int | None = None
+
+    def describe(self) -> str:
+        at = f"tick {self.tick}" if self.tick is not None else f"cycle {self.cycle}"
+        text = f"{at} (t = {self.t_s:.6f} s)"
+        return text + (f", log line {self.line}" if self.line is not None else "")
+
+
+@dataclass(frozen=True, slots=True)
+class Divergence:
+    message: str
+    signal: str
+    logged: str
+    replayed: str
+    where: Where
+
+    def describe(self) -> str:
+        return (f"first divergence at {self.where.describe()}: {self.message}.{self.signal} "
+                f"logged {self.logged}, replayed {self.replayed}")
+
+
+@dataclass(frozen=True, slots=True)
+class Comparison:
+    """The outcome of :class:`Comparator`: ``matches`` when something was compared and
+    no compared frame differed."""
+
+    compared: dict[str, int]
+    mismatched_frames: dict[str, int]
+    mismatches_by_signal: dict[str, int]
+    unmatched_logged: dict[str, int]
+    unmatched_replayed: dict[str, int]
+    repeated_logged: int
+    first: Divergence | None
+
+    @property
+    def frames_compared(self) -> int:
+        return sum(self.compared.values())
+
+    @property
+    def matches(self) -> bool:
+        return self.frames_compared > 0 and self.first is None
+
+    def summary_lines(self) -> list[str]:
+        lines = []
+        for name in sorted(set(self.compared) | set(self.unmatched_logged)
+                           | set(self.unmatched_replayed)):
+            lines.append(
+                f"{name}: {self.compared.get(name, 0)} frames compared, "
+                f"{self.mismatched_frames.get(name, 0)} differ, "
+                f"{self.unmatched_logged.get(name, 0)} logged without replayed partner, "
+                f"{self.unmatched_replayed.get(name, 0)} replayed without logged partner")
+        if self.repeated_logged:
+            lines.append(f"{self.repeated_logged} repeated logged answers not compared again")
+        if self.mismatches_by_signal:
+            per = ", ".join(f"{k} {v}" for k, v in sorted(self.mismatches_by_signal.items()))
+            lines.append(f"mismatches per signal: {per}")
+        if self.first is not None:
+            lines.append(self.first.describe())
+        return lines
+
+
+@dataclass(slots=True)
+class _Side:
+    queue: deque[tuple[bytes, Where]] = field(default_factory=deque)
+    unmatched: int = 0
+
+
+class Comparator:
+    """Pairs logged and replayed output frames; see the module docstring."""
+
+    def __init__(self, dbc: Any, output_ids: frozenset[int],
+                 max_pending: int = MAX_PENDING) -> None:
+        self._dbc = dbc  # cantools database, for signal-level reports
+        self._names: dict[int, str] = {}
+        for frame_id in output_ids:
+            try:
+                self._names[frame_id] = str(dbc.get_message_by_frame_id(frame_id).name)
+            except KeyError:
+                self._names[frame_id] = f"{frame_id:#05x}"
+        self._max_pending = max_pending
+        self._logged: dict[int, _Side] = {i: _Side() for i in output_ids}
+        self._replayed: dict[int, _Side] = {i: _Side() for i in output_ids}
+        self._last_logged: dict[int, bytes] = {}
+        self._compared: Counter[str] = Counter()
+        self._mismatched: Counter[str] = Counter()
+        self._by_signal: Counter[str] = Counter()
+        self._repeated = 0
+        self._first: Divergence | None = None
+
+    @property
+    def diverged(self) -> bool:
+        return self._first is not None
+
+    def logged(self, arbitration_id: int, data: bytes, where: Where) -> None:
+        side = self._logged.get(arbitration_id)
+        if side is None:
+            return
+        if self._last_logged.get(arbitration_id) == data:
+            self._repeated += 1
+            return
+        self._last_logged[arbitration_id] = data
+        self._push(side, data, where)
+        self._pair(arbitration_id)
+
+    def replayed(self, arbitration_id: int, data: bytes, where: Where) -> None:
+        side = self._replayed.get(arbitration_id)
+        if side is None:
+            return
+        self._push(side, data, where)
+        self._pair(arbitration_id)
+
+    def result(self) -> Comparison:
+        """The comparison so far; frames still waiting for a partner count as unmatched."""
+        def left(sides: dict[int, _Side]) -> dict[str, int]:
+            out = {self._names[i]: s.unmatched + len(s.queue) for i, s in sides.items()}
+            return {k: v for k, v in out.items() if v}
+
+        return Comparison(
+            compared=dict(self._compared),
+            mismatched_frames=dict(self._mismatched),
+            mismatches_by_signal=dict(self._by_signal),
+            unmatched_logged=left(self._logged),
+            unmatched_replayed=left(self._replayed),
+            repeated_logged=self._repeated,
+            first=self._first,
+        )
+
+    def _push(self, side: _Side, data: bytes, where: Where) -> None:
+        side.queue.append((data, where))
+        if len(side.queue) > self._max_pending:
+            side.queue.popleft()
+            side.unmatched += 1
+
+    def _pair(self, arbitration_id: int) -> None:
+        logged, replayed = self._logged[arbitration_id], self._replayed[arbitration_id]
+        while logged.queue and replayed.queue:
+            log_data, log_where = logged.queue[0]
+            rep_data, rep_where = replayed.queue[0]
+            if log_where.cycle < rep_where.cycle:
+                logged.queue.popleft()
+                logged.unmatched += 1
+            elif log_where.cycle > rep_where.cycle + 1:
+                replayed.queue.popleft()
+                replayed.unmatched += 1
+            else:
+                logged.queue.popleft()
+                replayed.queue.popleft()
+                where = Where(rep_where.cycle, rep_where.t_s, log_where.line, rep_where.tick)
+                self._check(arbitration_id, log_data, rep_data, where)
+
+    def _check(self, arbitration_id: int, logged: bytes, replayed: bytes, where: Where) -> None:
+        name = self._names[arbitration_id]
+        self._compared[name] += 1
+        if logged == replayed:
+            return
+        self._mismatched[name] += 1
+        diffs = self._signal_diffs(arbitration_id, logged, replayed)
+        for signal, _, _ in diffs:
+            self._by_signal[f"{name}.{signal}"] += 1
+        if self._first is None:
+            signal, log_value, rep_value = diffs[0]
+            self._first = Divergence(name, signal, log_value, rep_value, where)
+
+    def _signal_diffs(self, arbitration_id: int, logged: bytes,
+                      replayed: bytes) -> list[tuple[str, str, str]]:
+        try:
+            message = self._dbc.get_message_by_frame_id(arbitration_id)
+            a = message.decode(logged, decode_choices=False, scaling=True)
+            b = message.decode(replayed, decode_choices=False, scaling=True)
+        except Exception:  # a truncated or garbled logged frame: report the bytes
+            return [("payload", logged.hex().upper(), replayed.hex().upper())]
+        order = [s.name for s in message.signals]
+        # The meaningful signals first, CRC and COUNTER (which follow any change) last.
+        order.sort(key=lambda n: n in ("CRC", "COUNTER"))
+        diffs = [(n, f"{a[n]:g}", f"{b[n]:g}") for n in order if a.get(n) != b.get(n)]
+        return diffs or [("payload", logged.hex().upper(), replayed.hex().upper())]

@@ -1,0 +1,316 @@
+"""Deterministic offline replay: logged input frames through the control cycle, log time as
+the clock, as fast as the CPU goes.
+
+Clock (``ClockMode``), chosen by :func:`detect_clock` from the first SIM_CLOCK or
+AEB_BRAKE_CMD in the log, or given:
+
+* ``lockstep``: one cycle per new SIM_CLOCK tick at ``k * SIM_PERIOD_US`` (ICD lockstep: a
+  repeated tick runs no second cycle; AEB_STATUS on ticks that are multiples of 10 or of
+  the status period), on the input frames logged before that SIM_CLOCK, fed at the tick's
+  time; a tick going back resets the cycle (a restarted simulation), all as
+  :class:`aebd.runtime.lockstep.BusClockServer` does.
+* ``outputs``: one cycle at each logged AEB_BRAKE_CMD's time, on the input frames logged
+  before it, with AEB_STATUS when the log has one right after that command. A command
+  with no input frame since the previous one is a repeated answer when it repeats that
+  one byte for byte (no cycle), and the daemon's last words (``shutdown_frames``) when it
+  is the log's last command.
+* ``fixed``: one cycle every ``period_s`` of log time from the first frame, on the input
+  frames stamped at or before the cycle time.
+
+Input frames are fed with their log timestamp (lockstep: see :data:`LOCKSTEP_FRAME_TIME`).
+AEB_BRAKE_CMD and AEB_STATUS in the log are AEBD's outputs (told by identifier: candump
+stores no direction) and go to the comparator, never to the controller; identifiers the DBC
+does not know are counted and skipped.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+from typing import Literal, Protocol
+
+from aebd.codec import AebDatabase, CanFrame, SimClock, decode
+from aebd.logs import AEBD_OUTPUT_IDS, LogFrame
+from aebd.replay.compare import Comparator, Where
+
+ClockMode = Literal["lockstep", "outputs", "fixed"]
+CLOCK_MODES: tuple[ClockMode, ...] = ("lockstep", "outputs", "fixed")
+
+SIM_CLOCK_ID = 0x7F0
+BRAKE_CMD_ID = 0x200
+STATUS_ID = 0x210
+
+#: ICD: AEB_STATUS at least on every tick that is a multiple of 10.
+STATUS_TICK_MODULO = 10
+
+#: At most this many input frames wait for their SIM_CLOCK; beyond, they are fed at once.
+MAX_PENDING_INPUTS = 4096
+
+
+class Cycle(Protocol):
+    """What the replay drives: :class:`aebd.runtime.cycle.ControlCycle` (or a test double)."""
+
+    overruns: int
+
+    def on_frame(self, arbitration_id: int, data: bytes, now_s: float) -> object: ...
+
+    def run(self, now_s: float, send_status: bool) -> list[CanFrame]: ...
+
+    def reset(self) -> None: ...
+
+    def shutdown_frames(self) -> list[CanFrame]: ...
+
+
+class FrameSink(Protocol):
+    """Where replayed frames go (``--out``): :class:`aebd.logs.SyncWriter`."""
+
+    def rx(self, arbitration_id: int, data: bytes, t_s: float) -> None: ...
+
+    def tx(self, arbitration_id: int, data: bytes, t_s: float) -> None: ...
+
+
+@dataclass(slots=True)
+class ReplayStats:
+    """What a replay did (mutable while it runs; read it afterwards)."""
+
+    clock: ClockMode
+    cycles: int = 0
+    inputs_fed: int = 0
+    outputs_logged: int = 0
+    unknown_id_frames: int = 0
+    repeated_ticks: int = 0
+    restarts: int = 0
+    shutdown_frames: int = 0
+    bad_clock_frames: int = 0
+    first_t_s: float | None = None
+    last_t_s: float | None = None
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def span_s(self) -> float:
+        if self.first_t_s is None or self.last_t_s is None:
+            return 0.0
+        return self.last_t_s - self.first_t_s
+
+    def note(self, text: str, limit: int = 5) -> None:
+        if len(self.notes) < limit:
+            self.notes.append(text)
+
+
+def detect_clock(frames: Iterable[LogFrame]) -> ClockMode:
+    """``lockstep`` if a SIM_CLOCK comes before any AEB_BRAKE_CMD, ``outputs`` if an
+    AEB_BRAKE_CMD comes first, ``fixed`` if the log has neither (reads until it knows)."""
+    for frame in frames:
+        if frame.arbitration_id == SIM_CLOCK_ID:
+            return "lockstep"
+        if frame.arbitration_id == BRAKE_CMD_ID:
+            return "outputs"
+    return "fixed"
+
+
+class Replay:
+    """One replay of one log through one :class:`Cycle`; call :meth:`run` once."""
+
+    def __init__(self, db: AebDatabase, cycle: Cycle, clock: ClockMode, *,
+                 status_period_cycles: int = 10, period_s: float = 0.002,
+                 out: FrameSink | None = None, comparator: Comparator | None = None) -> None:
+        if clock not in CLOCK_MODES:
+            raise ValueError(f"clock = {clock!r}: must be one of {', '.join(CLOCK_MODES)}")
+        self._db = db
+        self._cycle = cycle
+        self._status_every = status_period_cycles
+        self._period_s = period_s
+        self._out = out
+        self._cmp = comparator
+        self._known_inputs = frozenset(
+            i for i in db.by_id if i not in AEBD_OUTPUT_IDS and i != SIM_CLOCK_ID)
+        self.stats = ReplayStats(clock)
+
+    # -- shared pieces -----------------------------------------------------------------
+
+    def _feed(self, frame: LogFrame, now_s: float) -> None:
+        self._cycle.on_frame(frame.arbitration_id, frame.data, now_s)
+        self.stats.inputs_fed += 1
+        if self._out is not None:
+            self._out.rx(frame.arbitration_id, frame.data, frame.t_s)
+
+    def _run_cycle(self, now_s: float, send_status: bool, where: Where) -> None:
+        frames = self._cycle.run(now_s, send_status)
+        self.stats.cycles += 1
+        for f in frames:
+            if self._out is not None:
+                self._out.tx(f.arbitration_id, f.data, now_s)
+            if self._cmp is not None:
+                self._cmp.replayed(f.arbitration_id, f.data, where)
+
+    def _logged_output(self, frame: LogFrame, cycle: int, tick: int | None) -> None:
+        self.stats.outputs_logged += 1
+        if self._cmp is not None:
+            self._cmp.logged(frame.arbitration_id, frame.data,
+                             Where(cycle, frame.t_s, frame.line, tick))
+
+    def _classify(self, frame: LogFrame) -> str:
+        """``input``, ``output``, ``clock`` or ``skip`` (unknown id, counted)."""
+        stats = self.stats
+        if stats.first_t_s is None:
+            stats.first_t_s = frame.t_s
+        stats.last_t_s = frame.t_s
+        fid = frame.arbitration_id
+        if fid in self._known_inputs:
+            return "input"
+        if fid in AEBD_OUTPUT_IDS:
+            return "output"
+        if fid == SIM_CLOCK_ID:
+            return "clock"
+        stats.unknown_id_frames += 1
+        if stats.unknown_id_frames == 1:
+            stats.note(f"line {frame.line}: id {fid:#05x} is not in the DBC; such frames "
+                       "are skipped")
+        return "skip"
+
+    def run(self, frames: Iterable[LogFrame]) -> ReplayStats:
+        mode = self.stats.clock
+        it = iter(frames)
+        if mode == "lockstep":
+            self._lockstep(it)
+        elif mode == "outputs":
+            self._outputs(it)
+        else:
+            self._fixed(it)
+        return self.stats
+
+    # -- lockstep ----------------------------------------------------------------------
+
+    def _lockstep(self, frames: Iterator[LogFrame]) -> None:
+        pending: list[LogFrame] = []
+        last_tick: int | None = None
+        last_now_s = 0.0
+        cycle = -1
+        for frame in frames:
+            kind = self._classify(frame)
+            if kind == "input":
+                if len(pending) >= MAX_PENDING_INPUTS:
+                    for p in pending:
+                        self._feed(p, last_now_s)
+                    pending.clear()
+                pending.append(frame)
+            elif kind == "output":
+                self._logged_output(frame, cycle, last_tick)
+            elif kind == "clock":
+                res = decode(self._db, frame.arbitration_id, frame.data)
+                msg = res.message
+                if not isinstance(msg, SimClock) or msg.period_us <= 0:
+                    self.stats.bad_clock_frames += 1
+                    self.stats.note(f"line {frame.line}: unusable SIM_CLOCK "
+                                    f"({res.detail or 'period 0'}); skipped")
+                    continue
+                if msg.tick == last_tick:
+                    self.stats.repeated_ticks += 1
+                    continue
+                if last_tick is not None and msg.tick < last_tick:
+                    self.stats.restarts += 1
+                    self.stats.note(f"line {frame.line}: SIM_CLOCK went back from tick "
+                                    f"{last_tick} to {msg.tick}: controller reset")
+                    self._cycle.reset()
+                now_s = lockstep_time_s(msg.tick, msg.period_us)
+                for p in pending:
+                    self._feed(p, now_s)
+                pending.clear()
+                if self._out is not None:
+                    self._out.rx(frame.arbitration_id, frame.data, frame.t_s)
+                last_tick, last_now_s = msg.tick, now_s
+                cycle += 1
+                status = msg.tick % STATUS_TICK_MODULO == 0 or msg.tick % self._status_every == 0
+                self._run_cycle(now_s, status, Where(cycle, now_s, frame.line, msg.tick))
+
+    # -- outputs -----------------------------------------------------------------------
+
+    def _outputs(self, frames: Iterator[LogFrame]) -> None:
+        pending: _PendingCmd | None = None  # a logged command whose cycle has not run yet
+        quiet = False  # no input frame since the last logged command
+        last_cmd: bytes | None = None
+        cycle = -1
+        for frame in frames:
+            kind = self._classify(frame)
+            if kind == "output":
+                if frame.arbitration_id == BRAKE_CMD_ID:
+                    if pending is not None:
+                        self._resolve(pending, at_end=False)
+                        pending = None
+                    if quiet and frame.data == last_cmd:
+                        self.stats.repeated_ticks += 1
+                    else:
+                        cycle += 1
+                        pending = _PendingCmd(frame, cycle, quiet and cycle > 0)
+                    quiet, last_cmd = True, frame.data
+                elif pending is not None and pending.status is None:
+                    pending.status = frame  # the AEB_STATUS right after its command
+                self._logged_output(frame, max(cycle, 0), None)
+            elif kind in ("input", "clock"):
+                if pending is not None:
+                    self._resolve(pending, at_end=False)
+                    pending = None
+                if kind == "input":
+                    quiet = False
+                    self._feed(frame, frame.t_s)
+        if pending is not None:
+            self._resolve(pending, at_end=True)
+
+    def _resolve(self, pending: _PendingCmd, at_end: bool) -> None:
+        cmd = pending.cmd
+        where = Where(pending.cycle, cmd.t_s, cmd.line)
+        if at_end and pending.quiet:  # the daemon's last words, not a cycle
+            frames = self._cycle.shutdown_frames()
+            self.stats.shutdown_frames += len(frames)
+            for f in frames:
+                if self._out is not None:
+                    self._out.tx(f.arbitration_id, f.data, cmd.t_s)
+                if self._cmp is not None:
+                    self._cmp.replayed(f.arbitration_id, f.data, where)
+            return
+        if pending.status is not None:
+            self._cycle.overruns = status_overruns(self._db, pending.status.data,
+                                                   self._cycle.overruns)
+        self._run_cycle(cmd.t_s, pending.status is not None, where)
+
+    # -- fixed -------------------------------------------------------------------------
+
+    def _fixed(self, frames: Iterator[LogFrame]) -> None:
+        t0_s: float | None = None
+        n = 0
+        next_s = 0.0
+        for frame in frames:
+            kind = self._classify(frame)
+            if t0_s is None:
+                t0_s = next_s = frame.t_s
+            while frame.t_s > next_s:
+                self._run_cycle(next_s, n % self._status_every == 0, Where(n, next_s))
+                n += 1
+                next_s = t0_s + n * self._period_s
+            if kind == "input":
+                self._feed(frame, frame.t_s)
+            elif kind == "output":
+                self._logged_output(frame, max(n - 1, 0), None)
+        if t0_s is not None:
+            self._run_cycle(next_s, n % self._status_every == 0, Where(n, next_s))
+
+
+@dataclass(slots=True)
+class _PendingCmd:
+    cmd: LogFrame
+    cycle: int
+    quiet: bool  # no input frame between the previous command and this one
+    status: LogFrame | None = None
+
+
+def lockstep_time_s(tick: int, period_us: int) -> float:
+    """The ICD's ``k * SIM_PERIOD_US`` microseconds, in seconds."""
+    return tick * period_us / 1_000_000
+
+
+def status_overruns(db: AebDatabase, data: bytes, default: int) -> int:
+    """CYCLE_OVERRUNS of a logged AEB_STATUS (the live loop's overruns are not replayable:
+    the replay takes them from the log), or ``default`` if the frame does not decode."""
+    msg = decode(db, STATUS_ID, data).message
+    overruns = getattr(msg, "cycle_overruns", None)
+    return int(overruns) if isinstance(overruns, int) else default

@@ -1,0 +1,93 @@
+"""Replay one log file: open it, pick the clock, drive a fresh :class:`ControlCycle`,
+optionally write the replayed frames and compare them with the logged outputs."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from aebd.codec import AebDatabase
+from aebd.config import AebdConfig
+from aebd.logs import AEBD_OUTPUT_IDS, LogError, LogReader, SyncWriter, open_log, open_writer
+from aebd.replay.compare import Comparator, Comparison
+from aebd.replay.engine import ClockMode, Replay, ReplayStats, detect_clock
+from aebd.runtime.cycle import ControlCycle
+
+
+@dataclass(frozen=True, slots=True)
+class ReplayOutcome:
+    """Everything a replay found: its stats, the reader's report, the comparison."""
+
+    path: Path
+    stats: ReplayStats
+    frames_read: int
+    lines_read: int
+    skipped: int
+    issues: tuple[str, ...]
+    skipped_by_reason: dict[str, int]
+    stopped_early: str | None
+    comparison: Comparison | None
+
+    def report_lines(self) -> list[str]:
+        s = self.stats
+        lines = [
+            f"{self.path}: {self.frames_read} frames ({self.lines_read} lines), clock "
+            f"{s.clock}, {s.cycles} cycles over {s.span_s:.3f} s of log, {s.inputs_fed} "
+            f"inputs fed, {s.outputs_logged} logged outputs, {s.repeated_ticks} repeated "
+            f"ticks, {s.unknown_id_frames} frames with unknown ids skipped",
+        ]
+        if self.skipped:
+            reasons = ", ".join(f"{k}: {v}" for k, v in sorted(self.skipped_by_reason.items()))
+            lines.append(f"{self.skipped} lines/frames skipped ({reasons})")
+        lines.extend(self.issues)
+        lines.extend(f"{self.path}: {note}" for note in s.notes)
+        if self.stopped_early:
+            lines.append(self.stopped_early)
+        return lines
+
+
+def _reader(path: Path, max_reported: int) -> LogReader:
+    return open_log(path, max_reported)
+
+
+def replay_file(path: Path, config: AebdConfig, db: AebDatabase, *,
+                clock: ClockMode | None = None, out: Path | None = None,
+                compare: bool = False, max_reported: int = 5) -> ReplayOutcome:
+    """Replay ``path``; :class:`LogError` (one line) if the log is unusable.
+
+    The clock is detected in a first streaming pass (which stops at the first SIM_CLOCK or
+    AEB_BRAKE_CMD) unless given. ``out`` gets the fed input frames and the replayed outputs.
+    """
+    path = Path(path)
+    if clock is None:
+        clock = detect_clock(_reader(path, 0))
+    reader = _reader(path, max_reported)
+    comparator = Comparator(db.dbc, AEBD_OUTPUT_IDS) if compare else None
+    writer = SyncWriter(open_writer(out)) if out is not None else None
+    cycle = ControlCycle(config, db)
+    engine = Replay(db, cycle, clock,
+                    status_period_cycles=config.runtime.status_period_cycles,
+                    period_s=config.controller.algorithm.control_period_s,
+                    out=writer, comparator=comparator)
+    try:
+        stats = engine.run(reader)
+    finally:
+        if writer is not None:
+            try:
+                writer.close()
+            except OSError as exc:
+                raise LogError(f"{out}: write error: {exc.strerror or exc}") from None
+    if reader.frames == 0:
+        detail = f" (first problem: {reader.issues[0]})" if reader.issues else ""
+        raise LogError(f"{path}: no usable frames in {reader.lines} lines{detail}")
+    return ReplayOutcome(
+        path=path,
+        stats=stats,
+        frames_read=reader.frames,
+        lines_read=reader.lines,
+        skipped=reader.skipped,
+        issues=tuple(reader.issues),
+        skipped_by_reason=dict(reader.skipped_by_reason),
+        stopped_early=reader.stopped_early,
+        comparison=comparator.result() if comparator is not None else None,
+    )

@@ -1,0 +1,132 @@
+"""Opening a python-can bus for aebd or hil_sim (no controller imports here).
+
+* :func:`open_bus` wraps :class:`can.Bus` with receive filters, ``hop_limit=0`` for
+  ``udp_multicast`` (ICD: frames never leave the host) and ``receive_own_messages=False``
+  for ``socketcan``; every failure to open becomes a :class:`BusOpenError` with one line.
+* :func:`parse_bus_args` turns ``KEY=VALUE`` strings (``--bus-arg``) into keyword arguments,
+  with values typed as int, float or bool where they look like one (ICD).
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+import can
+
+#: Identifiers aebd consumes (ICD): RADAR_LEAD, WHEEL_SPEEDS, EGO_MOTION, POWERTRAIN,
+#: DRIVER_INPUT.
+AEBD_INPUT_IDS: tuple[int, ...] = (0x120, 0x130, 0x140, 0x150, 0x160)
+#: Identifiers aebd transmits (AEB_BRAKE_CMD, AEB_STATUS); received to detect impersonation.
+AEBD_OUTPUT_IDS: tuple[int, ...] = (0x200, 0x210)
+#: SIM_CLOCK (lockstep only).
+SIM_CLOCK_ID = 0x7F0
+#: Everything the daemon listens to.
+AEBD_RECEIVE_IDS: tuple[int, ...] = (*AEBD_INPUT_IDS, *AEBD_OUTPUT_IDS, SIM_CLOCK_ID)
+
+_STANDARD_MASK = 0x7FF
+_DEC_RE = re.compile(r"[-+]?[0-9]+")
+_HEX_RE = re.compile(r"[-+]?0[xX][0-9a-fA-F]+")
+_FLOAT_RE = re.compile(r"[-+]?([0-9]+\.[0-9]*|\.[0-9]+|[0-9]+)([eE][-+]?[0-9]+)?")
+
+
+class BusOpenError(RuntimeError):
+    """The bus could not be opened; ``str(err)`` is one line fit for the user."""
+
+
+class BusArgError(ValueError):
+    """A ``--bus-arg`` is not of the form ``KEY=VALUE``."""
+
+
+def parse_bus_value(text: str) -> object:
+    """Type one ``--bus-arg`` value (python-can's own rules, plus hex integers).
+
+    ``"1"`` -> 1, ``"0x10"`` -> 16, ``"2.5"``/``"1e3"`` -> float, ``"true"``/``"False"`` ->
+    bool (case-insensitive); anything else stays a string (``"vcan0"``, ``"ff15::1"``).
+    """
+    stripped = text.strip()
+    if _DEC_RE.fullmatch(stripped):
+        return int(stripped, 10)
+    if _HEX_RE.fullmatch(stripped):
+        return int(stripped, 16)
+    if _FLOAT_RE.fullmatch(stripped):
+        return float(stripped)
+    if stripped.lower() in ("true", "false"):
+        return stripped.lower() == "true"
+    return text
+
+
+def parse_bus_args(items: Iterable[str]) -> dict[str, object]:
+    """Parse ``["key=value", ...]`` into keyword arguments for :class:`can.Bus`.
+
+    Raises :class:`BusArgError` (one line) for an item without ``=`` or with an empty key.
+    """
+    out: dict[str, object] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or not key or not key.isidentifier():
+            raise BusArgError(f"bad --bus-arg {item!r}: expected KEY=VALUE with KEY a name")
+        out[key] = parse_bus_value(value)
+    return out
+
+
+def _filters(receive_ids: Iterable[int] | None) -> list[dict[str, Any]] | None:
+    if receive_ids is None:
+        return None
+    return [
+        {"can_id": int(i), "can_mask": _STANDARD_MASK, "extended": False}
+        for i in sorted(set(receive_ids))
+    ]
+
+
+def _reason(err: BaseException) -> str:
+    if isinstance(err, OSError) and err.strerror:
+        text = err.strerror
+    else:
+        text = str(err) or type(err).__name__
+    cause = err.__cause__
+    if cause is not None and not isinstance(err, OSError):
+        inner = cause.strerror if isinstance(cause, OSError) and cause.strerror else str(cause)
+        if inner and inner not in text:
+            text = f"{text}: {inner}"
+    return " ".join(text.split())
+
+
+def open_bus(
+    interface: str,
+    channel: str | None,
+    bus_args: Mapping[str, object],
+    receive_ids: Iterable[int] | None,
+) -> can.BusABC:
+    """Open a python-can bus; raise :class:`BusOpenError` with one line on any failure.
+
+    ``receive_ids`` become receive filters (kernel filters on socketcan, user space
+    elsewhere); ``None`` receives everything. ``udp_multicast`` gets ``hop_limit=0`` and
+    ``socketcan`` ``receive_own_messages=False`` unless ``bus_args`` says otherwise.
+    """
+    if not interface:
+        raise BusOpenError("no CAN interface given (use --interface or [bus] interface)")
+    if channel is None or channel == "":
+        raise BusOpenError(
+            f"no channel given for interface {interface} (use --channel or [bus] channel)"
+        )
+    kwargs: dict[str, Any] = dict(bus_args)
+    if interface == "udp_multicast":
+        kwargs.setdefault("hop_limit", 0)
+    if interface == "socketcan":
+        kwargs.setdefault("receive_own_messages", False)
+    filters = _filters(receive_ids)
+    if filters is not None:
+        kwargs.setdefault("can_filters", filters)
+    try:
+        return can.Bus(interface=interface, channel=channel, **kwargs)
+    except can.CanInterfaceNotImplementedError as err:
+        raise BusOpenError(f"cannot open {interface} channel {channel}: {_reason(err)}") from None
+    except TypeError as err:
+        raise BusOpenError(
+            f"cannot open {interface} channel {channel}: bad bus argument: {_reason(err)}"
+        ) from None
+    except Exception as err:
+        raise BusOpenError(f"cannot open {interface} channel {channel}: {_reason(err)}") from None

@@ -1,0 +1,129 @@
+"""Receiving and sending on a python-can bus without ever letting the bus kill the daemon.
+
+:class:`BusIO` is shared by the monotonic and the bus-clock loop:
+
+* ``recv`` returns the next usable frame or ``None``: error frames are counted and logged
+  (rate-limited), never decoded; our own frames handed back by the bus are dropped
+  (``is_rx`` False on socketcan, :class:`~aebd.runtime.echo.EchoFilter` on udp_multicast);
+* ``send`` transmits :class:`~aebd.codec.CanFrame` s;
+* a bus error (``can.CanError``, ``OSError`` such as ENETDOWN when an interface goes down)
+  is logged once with one line, counted, and the call returns as if nothing came; the
+  inputs then go stale and the core faults by itself. The first frame after an outage
+  logs the recovery.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+import can
+
+from aebd.codec import CanFrame
+from aebd.runtime.echo import EchoFilter
+
+log = logging.getLogger("aebd")
+
+#: A send waits at most this long for room in the transmit queue (never block the loop).
+SEND_TIMEOUT_S = 0.001
+#: At most one error-frame log line per this many seconds (monotonic).
+ERROR_FRAME_LOG_INTERVAL_S = 5.0
+
+
+def _one_line(err: BaseException) -> str:
+    if isinstance(err, OSError) and err.strerror:
+        text = err.strerror
+    else:
+        text = str(err) or type(err).__name__
+    cause = err.__cause__
+    if isinstance(cause, OSError) and cause.strerror and cause.strerror not in text:
+        text = f"{text}: {cause.strerror}"
+    return " ".join(text.split())
+
+
+class BusIO:
+    """Error-tolerant recv/send over one bus; see the module docstring."""
+
+    __slots__ = (
+        "_bus",
+        "_echo",
+        "_error_frames_logged_at",
+        "bus_errors",
+        "down",
+        "error_frames",
+        "own_frames_dropped",
+        "rx_frames",
+        "tx_frames",
+    )
+
+    def __init__(self, bus: can.BusABC, echo: EchoFilter) -> None:
+        self._bus = bus
+        self._echo = echo
+        self.down = False
+        self.bus_errors = 0
+        self.error_frames = 0
+        self.own_frames_dropped = 0
+        self.rx_frames = 0
+        self.tx_frames = 0
+        self._error_frames_logged_at = -1e18
+
+    def _fail(self, what: str, err: BaseException) -> None:
+        self.bus_errors += 1
+        if not self.down:
+            self.down = True
+            log.error("bus error while %s: %s; inputs will go stale, retrying", what,
+                      _one_line(err))
+
+    def _recovered(self) -> None:
+        self.down = False
+        log.warning("bus recovered after %d errors; frames flow again", self.bus_errors)
+
+    def recv(self, timeout_s: float) -> can.Message | None:
+        """The next usable received frame, waiting up to ``timeout_s`` for the first one."""
+        bus = self._bus
+        echo = self._echo
+        while True:
+            try:
+                msg = bus.recv(timeout_s)
+            except (can.CanError, OSError, ValueError) as err:
+                self._fail("receiving", err)
+                return None
+            if msg is None:
+                return None
+            timeout_s = 0.0
+            if self.down:
+                self._recovered()
+            if msg.is_error_frame:
+                self._error_frame()
+                continue
+            if not msg.is_rx:
+                self.own_frames_dropped += 1
+                continue
+            if echo.enabled and echo.is_echo(msg.arbitration_id, bytes(msg.data)):
+                self.own_frames_dropped += 1
+                continue
+            self.rx_frames += 1
+            return msg
+
+    def _error_frame(self) -> None:
+        self.error_frames += 1
+        now = time.monotonic()
+        if now - self._error_frames_logged_at >= ERROR_FRAME_LOG_INTERVAL_S:
+            self._error_frames_logged_at = now
+            log.warning("CAN error frames received: %d so far", self.error_frames)
+
+    def send(self, frames: list[CanFrame]) -> bool:
+        """Send ``frames`` in order; False (logged once per outage) if the bus refused."""
+        bus = self._bus
+        echo = self._echo
+        for frame in frames:
+            msg = can.Message(arbitration_id=frame.arbitration_id, data=frame.data,
+                              is_extended_id=False, check=False)
+            echo.sent(frame.arbitration_id, frame.data)
+            try:
+                bus.send(msg, timeout=SEND_TIMEOUT_S)
+            except (can.CanError, OSError, ValueError) as err:
+                self._fail("sending", err)
+                return False
+            self.tx_frames += 1
+        return True

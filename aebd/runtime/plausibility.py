@@ -1,0 +1,134 @@
+"""Plausibility of the decoded inputs (FAULT_FLAGS bit 6): pure, no clock, no I/O.
+
+Checks, only on messages that are currently fresh (a stale message is its own fault bit):
+
+* every value finite; ICD ranges that a DBC may cover more widely: gap >= 0 while the lead
+  is valid, ego speed, wheel speeds, measured brake pressure >= 0, accelerator pedal 0..100 %;
+* ego speed against the mean wheel speed times the rolling radius: they may differ by at
+  most ``speed_margin_mps + speed_margin_ratio * ego_speed`` -- checked only while the car
+  is neither braking hard (measured pressure >= ``hard_brake_pressure_mpa`` or deceleration
+  >= ``hard_decel_mps2``: wheels legitimately slip, up to locking, under full braking) nor
+  accelerating hard (>= ``hard_accel_mps2``: wheel spin).
+
+The verdict is debounced in cycles (:class:`PlausibilityFilter`): ``debounce_cycles``
+consecutive implausible cycles set the bit, as many plausible cycles clear it. With the
+defaults (5 cycles at 2 ms) the bit follows the data within 10 ms, well inside the ICD's
+100 ms.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from aebd.core.params import ParameterError
+from aebd.core.types import FaultFlags, Inputs
+
+_STALE_RADAR = int(FaultFlags.RADAR_STALE)
+_STALE_WHEELS = int(FaultFlags.WHEEL_SPEEDS_STALE)
+_STALE_EGO = int(FaultFlags.EGO_MOTION_STALE)
+_STALE_PT = int(FaultFlags.POWERTRAIN_STALE)
+
+
+@dataclass(frozen=True, slots=True)
+class PlausibilityParams:
+    """Margins of the plausibility checks (``[plausibility]`` in the configuration)."""
+
+    speed_margin_mps: float = 1.5
+    speed_margin_ratio: float = 0.10
+    hard_brake_pressure_mpa: float = 2.0
+    hard_decel_mps2: float = 3.0
+    hard_accel_mps2: float = 3.0
+    debounce_cycles: int = 5
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, float) and not (math.isfinite(value) and value >= 0.0):
+                raise ParameterError(f"plausibility.{f.name}", value, "must be finite and >= 0")
+        if not 1 <= self.debounce_cycles <= 50:
+            raise ParameterError(
+                "plausibility.debounce_cycles", self.debounce_cycles,
+                "must be in [1, 50] (50 cycles = 100 ms at 2 ms)",
+            )
+
+
+def implausibility(
+    inputs: Inputs, stale_flags: int, rolling_radius_m: float, p: PlausibilityParams
+) -> str | None:
+    """The first failed check as a short reason (``"ego_speed_vs_wheels"``), or ``None``."""
+    ego_fresh = not stale_flags & _STALE_EGO
+    wheels_fresh = not stale_flags & _STALE_WHEELS
+    if not stale_flags & _STALE_RADAR:
+        if not (
+            math.isfinite(inputs.gap_m)
+            and math.isfinite(inputs.rel_speed_mps)
+            and math.isfinite(inputs.rel_accel_mps2)
+        ):
+            return "radar_not_finite"
+        if inputs.lead_valid and inputs.gap_m < 0.0:
+            return "negative_gap"
+    if ego_fresh:
+        v = inputs.ego_speed_mps
+        if not (
+            math.isfinite(v)
+            and math.isfinite(inputs.ego_accel_mps2)
+            and math.isfinite(inputs.brake_pressure_mpa)
+            and math.isfinite(inputs.road_grade_pct)
+        ):
+            return "ego_not_finite"
+        if v < 0.0:
+            return "negative_ego_speed"
+        if inputs.brake_pressure_mpa < 0.0:
+            return "negative_brake_pressure"
+    if wheels_fresh:
+        for w in inputs.wheel_speeds_radps:
+            if not math.isfinite(w):
+                return "wheel_speed_not_finite"
+            if w < 0.0:
+                return "negative_wheel_speed"
+    if not stale_flags & _STALE_PT:
+        pedal = inputs.accel_pedal_pct
+        if not (math.isfinite(pedal) and math.isfinite(inputs.drive_torque_nm)):
+            return "powertrain_not_finite"
+        if not 0.0 <= pedal <= 100.0:
+            return "accel_pedal_out_of_range"
+    if ego_fresh and wheels_fresh:
+        a = inputs.ego_accel_mps2
+        hard = (
+            inputs.brake_pressure_mpa >= p.hard_brake_pressure_mpa
+            or a <= -p.hard_decel_mps2
+            or a >= p.hard_accel_mps2
+        )
+        if not hard:
+            ws = inputs.wheel_speeds_radps
+            wheel_mps = 0.25 * (ws[0] + ws[1] + ws[2] + ws[3]) * rolling_radius_m
+            v = inputs.ego_speed_mps
+            if abs(v - wheel_mps) > p.speed_margin_mps + p.speed_margin_ratio * v:
+                return "ego_speed_vs_wheels"
+    return None
+
+
+class PlausibilityFilter:
+    """Debounce of :func:`implausibility`, counted in control cycles (deterministic)."""
+
+    __slots__ = ("_count", "_params", "active", "reason")
+
+    def __init__(self, params: PlausibilityParams) -> None:
+        self._params = params
+        self._count = 0
+        self.active = False
+        self.reason: str | None = None  # last implausibility seen (kept while active)
+
+    def update(self, reason: str | None) -> bool:
+        """Feed one cycle's verdict; return whether bit 6 is set for this cycle."""
+        if (reason is not None) != self.active:
+            self._count += 1
+            if self._count >= self._params.debounce_cycles:
+                self.active = not self.active
+                self._count = 0
+        else:
+            self._count = 0
+        if reason is not None:
+            self.reason = reason
+        return self.active

@@ -1,0 +1,159 @@
+"""Monotonic clock mode: the control cycle paced at 500 Hz against absolute deadlines.
+
+* Deadline ``k`` is ``t_start + k * period`` on ``time.monotonic_ns`` (integers: no drift).
+  A cycle is: wait for the deadline, drain the bus with non-blocking ``recv(timeout=0)``
+  (no notifier thread), run the cycle, send. When a cycle ends after the next deadline
+  that deadline is missed: every missed deadline counts one overrun (AEB_STATUS
+  CYCLE_OVERRUNS, logs), and the loop goes on at the next future deadline instead of
+  bursting to catch up.
+* Waiting: ``time.sleep`` until ``spin_margin_ns`` before the deadline, then a busy spin.
+  The spin buys sub-100-us wake-up jitter for about ``spin_margin / period`` of one core
+  (10 % at 200 us and 2 ms); ``spin_margin_us = 0`` sleeps only (cheaper, jitter then
+  is the kernel's timer slack plus scheduling latency, typically 50-100 us, worse under
+  load without SCHED_FIFO).
+* Time stamps: every received frame is stamped on receipt with the monotonic clock
+  (SocketCAN's own timestamps are wall clock). Times given to the cycle are whole
+  microseconds plus a fixed integer offset to the epoch taken at start:
+  ``now_s = (monotonic_ns // 1000 + epoch_offset_us) / 1e6``. A log written with
+  microsecond timestamps therefore holds exactly the ``now_s`` values the cycle used, and a
+  replay of that log makes the same decisions bit for bit.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from array import array
+from collections.abc import Callable
+
+import can
+
+from aebd.runtime.bus import SIM_CLOCK_ID
+from aebd.runtime.busio import BusIO
+from aebd.runtime.cycle import ControlCycle
+from aebd.runtime.echo import EchoFilter
+from aebd.runtime.recording import FrameRecorder
+from aebd.runtime.stop import StopSignal
+
+log = logging.getLogger("aebd")
+
+
+def epoch_offset_us(clock_ns: Callable[[], int] = time.monotonic_ns) -> int:
+    """Integer microseconds to add to monotonic microseconds to get (about) the epoch."""
+    return time.time_ns() // 1000 - clock_ns() // 1000
+
+
+class MonotonicLoop:
+    """The 500 Hz real-time loop; see the module docstring."""
+
+    def __init__(
+        self,
+        cycle: ControlCycle,
+        bus: can.BusABC,
+        *,
+        echo: EchoFilter | None = None,
+        recorder: FrameRecorder | None = None,
+        period_ns: int | None = None,
+        spin_margin_ns: int | None = None,
+        offset_us: int | None = None,
+        on_cycle: Callable[[int, int], None] | None = None,
+        trace: array[int] | None = None,
+    ) -> None:
+        cfg = cycle.config
+        self.cycle = cycle
+        self.io = BusIO(bus, echo if echo is not None else EchoFilter(False))
+        self._recorder = recorder
+        self.period_ns = period_ns or round(cfg.controller.algorithm.control_period_s * 1e9)
+        self.spin_margin_ns = (
+            spin_margin_ns if spin_margin_ns is not None else cfg.runtime.spin_margin_us * 1000
+        )
+        self._status_every = max(1, cfg.runtime.status_period_cycles)
+        self.offset_us = offset_us if offset_us is not None else epoch_offset_us()
+        self._on_cycle = on_cycle  # (cycles, overruns) after every cycle: watchdog, reload
+        self.trace = trace  # lateness of each cycle start behind its deadline, ns
+        self.cycles = 0
+        self.overruns = 0
+        self.sim_clock_ignored = 0
+        self.last_now_s = 0.0
+
+    def now_s(self, t_ns: int) -> float:
+        return (t_ns // 1000 + self.offset_us) / 1_000_000
+
+    def _wait_until(self, deadline_ns: int) -> None:
+        clock = time.monotonic_ns
+        remaining = deadline_ns - clock()
+        if remaining > self.spin_margin_ns:
+            time.sleep((remaining - self.spin_margin_ns) * 1e-9)
+        while clock() < deadline_ns:
+            pass
+
+    def _drain(self) -> None:
+        io = self.io
+        cycle = self.cycle
+        rec = self._recorder
+        clock = time.monotonic_ns
+        msg = io.recv(0.0)
+        while msg is not None:
+            t_s = self.now_s(clock())
+            if msg.arbitration_id == SIM_CLOCK_ID:
+                self.sim_clock_ignored += 1  # ICD: a monotonic daemon ignores SIM_CLOCK
+            else:
+                data = bytes(msg.data)
+                cycle.on_frame(msg.arbitration_id, data, t_s)
+                if rec is not None:
+                    rec.rx(msg.arbitration_id, data, t_s)
+            msg = io.recv(0.0)
+
+    def run_once(self, deadline_ns: int) -> int:
+        """One cycle for ``deadline_ns`` (already reached); return the next deadline."""
+        clock = time.monotonic_ns
+        period = self.period_ns
+        start = clock()
+        if self.trace is not None:
+            self.trace.append(start - deadline_ns)
+        self._drain()
+        now_s = self.now_s(clock())
+        cycle = self.cycle
+        cycle.overruns = self.overruns
+        frames = cycle.run(now_s, self.cycles % self._status_every == 0)
+        self.io.send(frames)
+        rec = self._recorder
+        if rec is not None:
+            for frame in frames:
+                rec.tx(frame.arbitration_id, frame.data, now_s)
+        self.last_now_s = now_s
+        self.cycles += 1
+        if cycle.has_events:
+            for event in cycle.pop_events():
+                log.info("%s", event.line())
+        next_deadline = deadline_ns + period
+        end = clock()
+        if end >= next_deadline:
+            missed = (end - next_deadline) // period + 1
+            self.overruns += missed
+            next_deadline += missed * period
+            if self.overruns == missed or self.overruns % 1000 < missed:
+                log.warning("cycle overrun: %d deadline(s) missed (%.3f ms cycle), %d total",
+                            missed, (end - start) / 1e6, self.overruns)
+        return next_deadline
+
+    def run(self, stop: StopSignal) -> None:
+        """Run until ``stop`` is set (checked every cycle), then send the last words."""
+        deadline = time.monotonic_ns() + self.period_ns
+        on_cycle = self._on_cycle
+        while not stop.is_set():
+            self._wait_until(deadline)
+            deadline = self.run_once(deadline)
+            if on_cycle is not None:
+                on_cycle(self.cycles, self.overruns)
+        self.shutdown()
+
+    def shutdown(self) -> None:
+        """Zero command (BRAKE_REQ_ACTIVE 0, mode NONE) and a last status."""
+        frames = self.cycle.shutdown_frames()
+        self.io.send(frames)
+        rec = self._recorder
+        if rec is not None:
+            now_s = self.now_s(time.monotonic_ns())
+            for frame in frames:
+                rec.tx(frame.arbitration_id, frame.data, now_s)

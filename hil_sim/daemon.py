@@ -1,0 +1,98 @@
+"""Spawning ``aebd run`` as a separate process (``sys.executable -m aebd``) and stopping it."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any, TextIO
+
+from hil_sim.buses import BusSpec
+
+
+def _toml_value(v: object) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int | float):
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    raise ValueError(f"cannot write {v!r} to TOML")
+
+
+def to_toml(doc: dict[str, Any]) -> str:
+    """Tables of scalars (one level, plus nested tables one deeper) as TOML text."""
+    lines: list[str] = []
+    for section, table in doc.items():
+        if not isinstance(table, dict):
+            lines.insert(0, f"{section} = {_toml_value(table)}")
+            continue
+        lines.append(f"[{section}]")
+        sub: list[tuple[str, dict[str, Any]]] = []
+        for key, value in table.items():
+            if isinstance(value, dict):
+                sub.append((key, value))
+            else:
+                lines.append(f"{key} = {_toml_value(value)}")
+        for key, value in sub:
+            lines.append(f"[{section}.{key}]")
+            lines += [f"{k} = {_toml_value(v)}" for k, v in value.items()]
+    return "\n".join(lines) + "\n"
+
+
+def merged_config(base: dict[str, Any], overrides: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {k: (dict(v) if isinstance(v, dict) else v) for k, v in base.items()}
+    for section, table in overrides.items():
+        out.setdefault(section, {}).update(table)
+    return out
+
+
+class Daemon:
+    """``aebd run --clock CLOCK`` on ``bus``; stderr goes to ``log_path``."""
+
+    def __init__(self, bus: BusSpec, clock: str, log_path: Path,
+                 config_doc: dict[str, Any] | None = None) -> None:
+        self.log_path = log_path
+        self._cfg_file: Any = None
+        cmd = [sys.executable, "-m", "aebd", "run", "--clock", clock, *bus.cli_args()]
+        if config_doc:
+            self._cfg_file = tempfile.NamedTemporaryFile(
+                "w", suffix=".toml", prefix="aebd-", delete=False)
+            self._cfg_file.write(to_toml(config_doc))
+            self._cfg_file.close()
+            cmd += ["--config", self._cfg_file.name]
+        self.cmd = cmd
+        self._log: TextIO = log_path.open("w", encoding="utf-8")
+        self.proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=self._log,
+                                     stderr=subprocess.STDOUT)
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def stop(self, timeout_s: float = 10.0) -> str | None:
+        """SIGTERM and wait; None if it exited cleanly (code 0), else what went wrong."""
+        problem: str | None = None
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+            try:
+                self.proc.wait(timeout_s)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+                problem = f"aebd did not exit within {timeout_s:.0f} s of SIGTERM: killed"
+        code = self.proc.returncode
+        if problem is None and code != 0:
+            problem = f"aebd exited with code {code} (see {self.log_path})"
+        self._log.close()
+        if self._cfg_file is not None:
+            Path(self._cfg_file.name).unlink(missing_ok=True)
+        return problem
+
+    def tail(self, n: int = 5) -> str:
+        try:
+            lines = self.log_path.read_text(encoding="utf-8", errors="replace").splitlines()
+        except OSError:
+            return ""
+        return "\n".join(lines[-n:])

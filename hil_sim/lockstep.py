@@ -1,0 +1,128 @@
+"""Lockstep runner: the ICD protocol, the simulator being the clock master.
+
+For tick k: send every sensor frame due at tick k, then SIM_CLOCK(k, 2000 us); call
+``after_clock`` (an in-process controller is pumped there); wait for the tick's AEB_BRAKE_CMD
+(an AEB_STATUS is recorded whenever it comes, never waited for); the command applies from
+tick k+1. On a timeout the SIM_CLOCK of the same tick is sent again (the daemon answers a
+repeat without running a second cycle), at most ``max_retries`` times; until the very first
+answer (daemon starting) the tick-0 frames are re-sent for up to ``startup_timeout_s``. A
+controller that stops answering ends the run with :class:`ControllerTimeout` naming the tick.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import can
+
+from aebd.codec import SimClock
+from aebd.logs import Recorder
+from hil_sim.runlog import ControllerFrames, RunLog
+from hil_sim.scenario import TICK_S
+from hil_sim.simulation import Simulation
+
+PERIOD_US = round(TICK_S * 1e6)
+
+
+class ControllerTimeout(RuntimeError):
+    """The controller did not answer; ``tick`` is the tick it did not answer."""
+
+    def __init__(self, tick: int, retries: int) -> None:
+        super().__init__(f"controller stopped answering at tick {tick} "
+                         f"(t = {tick * TICK_S:.3f} s, {retries} SIM_CLOCK retries)")
+        self.tick = tick
+
+
+@dataclass(frozen=True, slots=True)
+class LockstepOptions:
+    timeout_s: float = 0.02
+    max_retries: int = 10
+    startup_timeout_s: float = 15.0
+
+
+def _msg(arbitration_id: int, data: bytes) -> can.Message:
+    return can.Message(arbitration_id=arbitration_id, data=data, is_extended_id=False)
+
+
+def run_lockstep(
+    sim: Simulation,
+    bus: can.BusABC,
+    options: LockstepOptions = LockstepOptions(),
+    after_clock: Callable[[], None] | None = None,
+    recorder: Recorder | None = None,
+    bus_name: str = "",
+    progress: Callable[[int], None] | None = None,
+) -> RunLog:
+    """Run ``sim`` to its end against the controller on ``bus``; never waits forever."""
+    log = RunLog(mode="lockstep", bus=bus_name)
+    frames = ControllerFrames(sim.db, log)
+    enc_clock = sim.encoder.encode
+    send = bus.send
+    recv = bus.recv
+    answered = -1  # last tick answered (statuses are filed under it)
+    t_wall0 = time.perf_counter()
+    try:
+        while not sim.finished:
+            k = sim.tick
+            sensor = [_msg(f.arbitration_id, f.data) for f in sim.sensor_frames()]
+            clock_frame = enc_clock(SimClock(k, PERIOD_US))
+            clock = _msg(clock_frame.arbitration_id, clock_frame.data)
+            for m in sensor:
+                send(m)
+            send(clock)
+            if recorder is not None:
+                t_bus = k * TICK_S
+                for m in sensor:
+                    recorder.tx(m.arbitration_id, bytes(m.data), t_bus)
+                recorder.tx(clock.arbitration_id, bytes(clock.data), t_bus)
+            if after_clock is not None:
+                after_clock()
+            retries = 0
+            first = answered < 0
+            limit = (options.startup_timeout_s if first else
+                     options.timeout_s * (options.max_retries + 1))
+            give_up = time.monotonic() + limit
+            deadline = time.monotonic() + options.timeout_s
+            cmd = None
+            while cmd is None:
+                remaining = deadline - time.monotonic()
+                msg = recv(timeout=remaining) if remaining > 0.0 else None
+                if msg is None:
+                    now = time.monotonic()
+                    if now >= give_up or (not first and retries >= options.max_retries):
+                        log.clock_retries += retries
+                        raise ControllerTimeout(k, retries)
+                    if first:
+                        for m in sensor:
+                            send(m)
+                    send(clock)
+                    if after_clock is not None:
+                        after_clock()
+                    retries += 1
+                    deadline = now + options.timeout_s
+                    continue
+                data = bytes(msg.data)
+                if recorder is not None:
+                    recorder.rx(msg.arbitration_id, data, k * TICK_S)
+                cmd = frames.on_frame(msg.arbitration_id, data, max(answered, 0))
+            answered = k
+            log.clock_retries += retries
+            log.cmd_hex.append(frames.last_cmd_data.hex() if frames.last_cmd_data else "")
+            # Pick up an AEB_STATUS that is already there (in-process: always).
+            while (msg := recv(timeout=0.0)) is not None:
+                data = bytes(msg.data)
+                if recorder is not None:
+                    recorder.rx(msg.arbitration_id, data, k * TICK_S)
+                late = frames.on_frame(msg.arbitration_id, data, k)
+                if late is not None:  # a next command before its clock: cannot happen
+                    log.bad_frames += 1
+            sim.on_command(cmd)
+            sim.advance()
+            if progress is not None:
+                progress(k)
+    except ControllerTimeout as err:
+        log.error = str(err)
+    log.wall_s = time.perf_counter() - t_wall0
+    return log

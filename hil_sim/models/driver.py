@@ -1,0 +1,116 @@
+"""Driver of the ego vehicle: cruise on the accelerator, release when AEB first brakes.
+
+Before the controller's first brake request (``BRAKE_REQ_ACTIVE`` 1) a PI speed controller with
+feed-forward of the resistances holds ``set_speed_mps``: drive torque at the wheels
+``T = r (D_a(v*) + F_rr(v*) + m g sin(theta) + m (kp e + ki int(e)))``, clamped to
+``[0, max_drive_torque_nm]``; ``ACCEL_PEDAL = 100 T / max``. After the first request, the driver
+lifts off ``release_delay_s`` later (or keeps pushing, ``keep_pushing``). Scripted events
+override: accelerator (time, %), brake pedal (time, MPa; > 0 means pressed), AEB switch
+(time, on).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from aebd.core.params import VehicleParams
+from aebd.physics import drag_force_n, rolling_resistance_force_n
+
+
+@dataclass(frozen=True, slots=True)
+class DriverParams:
+    set_speed_mps: float
+    kp_per_s: float = 0.8
+    ki_per_s2: float = 0.2
+    max_drive_torque_nm: float = 4000.0
+    release_delay_s: float = 0.0
+    keep_pushing: bool = False
+    accel_events: tuple[tuple[float, float], ...] = ()  # (t_s, pedal_pct)
+    brake_events: tuple[tuple[float, float], ...] = ()  # (t_s, pressure_mpa)
+    aeb_switch_events: tuple[tuple[float, bool], ...] = ()  # (t_s, on)
+    aeb_switch_initial: bool = True
+
+    def __post_init__(self) -> None:
+        if not self.max_drive_torque_nm > 0.0:
+            raise ValueError(f"max_drive_torque_nm = {self.max_drive_torque_nm!r}: must be > 0")
+        if not self.release_delay_s >= 0.0:
+            raise ValueError(f"release_delay_s = {self.release_delay_s!r}: must be >= 0")
+        for name in ("accel_events", "brake_events", "aeb_switch_events"):
+            times = [e[0] for e in getattr(self, name)]
+            if times != sorted(times):
+                raise ValueError(f"{name} must be in time order")
+
+
+@dataclass(frozen=True, slots=True)
+class DriverState:
+    integral_m: float = 0.0  # integral of the speed error
+    first_request_s: float = math.inf  # time of the controller's first brake request
+    drive_torque_nm: float = 0.0
+    accel_pedal_pct: float = 0.0
+    brake_pedal: bool = False
+    driver_pressure_mpa: float = 0.0
+    aeb_switch_on: bool = True
+
+
+@dataclass(frozen=True, slots=True)
+class DriverInputs:
+    t_s: float
+    speed_mps: float
+    brake_request_active: bool
+    road_grade_pct: float = 0.0
+
+
+def _latest(events: tuple[tuple[float, float], ...], t_s: float) -> float | None:
+    value: float | None = None
+    for t_e, v in events:
+        if t_e <= t_s:
+            value = v
+        else:
+            break
+    return value
+
+
+def initial_state(params: DriverParams, vehicle: VehicleParams, grade_pct: float = 0.0) -> DriverState:
+    torque = _feedforward_nm(params.set_speed_mps, vehicle, grade_pct)
+    torque = min(max(torque, 0.0), params.max_drive_torque_nm)
+    return DriverState(drive_torque_nm=torque,
+                       accel_pedal_pct=100.0 * torque / params.max_drive_torque_nm,
+                       aeb_switch_on=params.aeb_switch_initial)
+
+
+def _feedforward_nm(speed_mps: float, vehicle: VehicleParams, grade_pct: float) -> float:
+    grade_n = vehicle.mass_kg * vehicle.gravity_mps2 * math.sin(math.atan(grade_pct / 100.0))
+    force = drag_force_n(speed_mps, vehicle) + rolling_resistance_force_n(
+        speed_mps, vehicle, grade_pct) + grade_n
+    return vehicle.rolling_radius_m * force
+
+
+def step(state: DriverState, inputs: DriverInputs, dt_s: float, params: DriverParams,
+         vehicle: VehicleParams) -> DriverState:
+    t = inputs.t_s
+    first = state.first_request_s
+    if inputs.brake_request_active and not math.isfinite(first):
+        first = t
+    integral = state.integral_m
+    released = (not params.keep_pushing) and t >= first + params.release_delay_s
+    scripted = _latest(params.accel_events, t)
+    if scripted is not None:
+        pedal = min(max(scripted, 0.0), 100.0)
+        torque = params.max_drive_torque_nm * pedal / 100.0
+    elif released:
+        torque, pedal = 0.0, 0.0
+    else:
+        err = params.set_speed_mps - inputs.speed_mps
+        ff = _feedforward_nm(params.set_speed_mps, vehicle, inputs.road_grade_pct)
+        gain = vehicle.mass_kg * vehicle.rolling_radius_m
+        raw = ff + gain * (params.kp_per_s * err + params.ki_per_s2 * (integral + err * dt_s))
+        torque = min(max(raw, 0.0), params.max_drive_torque_nm)
+        if torque == raw:  # anti-windup: integrate only while not saturated
+            integral += err * dt_s
+        pedal = 100.0 * torque / params.max_drive_torque_nm
+    brake = _latest(params.brake_events, t)
+    brake_mpa = max(brake, 0.0) if brake is not None else 0.0
+    switch = _latest(tuple((te, float(on)) for te, on in params.aeb_switch_events), t)
+    switch_on = params.aeb_switch_initial if switch is None else switch > 0.5
+    return DriverState(integral, first, torque, pedal, brake_mpa > 0.0, brake_mpa, switch_on)

@@ -1,0 +1,91 @@
+"""Rotational dynamics of the two wheels of one axle, by backward Euler (safeguarded Newton).
+
+Per wheel: ``I w' = T_drive - T_brake - T_rr + r F_b(kappa)`` where ``F_b`` is the tyre's
+braking force (against travel, ``Fx = -F_b``) and ``kappa = (v - r w) / max(v, v_floor)``.
+The two wheels of an axle see the same load and torques (straight-line model), so one wheel is
+integrated and the axle force is twice its force.
+
+The wheel equation is stiff (slip time constant ``I v / (r^2 K)`` is about 2 ms at 30 m/s and
+much smaller at low speed): explicit Euler at the 2 ms tick diverges. Backward Euler is
+L-stable, so the fast slip transient settles onto its quasi-steady value in one step whatever
+the step, and wheel lock-up is a clean clamp at ``w = 0`` (the brake is friction: it stops the
+wheel, it never spins it backwards).
+"""
+
+from __future__ import annotations
+
+import math
+
+from aebd.core.params import TyreParams
+from aebd.physics import braking_force_n
+
+_DKAPPA = 1e-6
+_MAX_ITER = 30
+_TOL_RADPS = 1e-5
+
+
+def slip_ratio(speed_mps: float, omega_radps: float, radius_m: float, floor_mps: float) -> float:
+    """``(v - r w) / max(v, v_floor)``: positive braking; the floor keeps standstill finite."""
+    return (speed_mps - radius_m * omega_radps) / max(speed_mps, floor_mps)
+
+
+def wheel_step(
+    omega_radps: float,
+    speed_mps: float,
+    load_n: float,
+    net_torque_nm: float,
+    brake_torque_nm: float,
+    dt_s: float,
+    inertia_kgm2: float,
+    radius_m: float,
+    tyre: TyreParams,
+    slip_floor_mps: float,
+) -> tuple[float, float]:
+    """One backward-Euler step of one wheel: ``(omega_new_radps, braking_force_n)``.
+
+    ``net_torque_nm`` is drive minus rolling-resistance torque; ``brake_torque_nm >= 0`` is the
+    friction brake's torque capacity. The result satisfies
+    ``I (w1 - w0) / dt = net - T_b + r F_b(kappa(v, w1))`` with ``w1 >= 0``; when even ``w1 = 0``
+    leaves a backward residual, the brake holds the wheel locked.
+    """
+    den = max(speed_mps, slip_floor_mps)
+    i_dt = inertia_kgm2 / dt_s
+    drive = net_torque_nm - brake_torque_nm
+
+    def residual(w: float) -> tuple[float, float, float]:
+        kappa = (speed_mps - radius_m * w) / den
+        fb = braking_force_n(kappa, load_n, tyre)
+        dfb = (braking_force_n(kappa + _DKAPPA, load_n, tyre) - fb) / _DKAPPA
+        g = i_dt * (w - omega_radps) - drive - radius_m * fb
+        dg = i_dt + radius_m * radius_m * dfb / den
+        return g, dg, fb
+
+    lo = 0.0
+    hi = math.inf
+    zero_tried = False
+    w = max(omega_radps, 0.0)
+    g, dg, fb = residual(w)
+    dfb_dw = (i_dt - dg) / radius_m  # d F_b / d w = -r F_b'(kappa) / den
+    for _ in range(_MAX_ITER):
+        if w <= 0.0 and g >= 0.0:
+            return 0.0, fb  # locked: the brake holds the wheel
+        if g > 0.0:
+            hi = w
+        else:
+            lo = w
+        w_new = w - g / dg if dg > 0.0 else math.nan
+        if not lo < w_new < hi:  # also catches nan
+            if w_new <= 0.0 and lo == 0.0 and not zero_tried:
+                w_new = 0.0
+                zero_tried = True
+            elif math.isfinite(hi):
+                w_new = 0.5 * (lo + hi)
+            else:
+                w_new = 2.0 * lo + 1.0
+        if abs(w_new - w) < _TOL_RADPS:
+            # Converged: the force at w_new to first order (saves one tyre evaluation).
+            return w_new, fb + dfb_dw * (w_new - w)
+        w = w_new
+        g, dg, fb = residual(w)
+        dfb_dw = (i_dt - dg) / radius_m  # d F_b / d w = -r F_b'(kappa) / den
+    return w, fb

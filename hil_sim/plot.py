@@ -1,0 +1,74 @@
+"""Figure of one run in the manner of the paper's Fig. 11/12 (matplotlib, Agg backend)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from aebd.core.params import AlgorithmParams  # noqa: E402
+from hil_sim.report import arrays, jerk_mps3  # noqa: E402
+from hil_sim.runlog import RunLog  # noqa: E402
+from hil_sim.scenario import TICK_S  # noqa: E402
+from hil_sim.simulation import Simulation  # noqa: E402
+from hil_sim.ttc import ttc_star_s  # noqa: E402
+
+
+def plot_run(sim: Simulation, log: RunLog, path: Path,
+             algorithm: AlgorithmParams | None = None) -> None:
+    """Six panels: speeds, TTC* with both thresholds, pressures, accelerations, jerk, gap."""
+    alg = algorithm or AlgorithmParams()
+    a = arrays(sim.trace)
+    t = a["t_s"]
+    ttc = np.array([ttc_star_s(g, lv - ev, la - ea) if vis else math.inf for g, lv, ev, la, ea, vis
+                    in zip(a["gap_m"], a["lead_speed_mps"], a["ego_speed_mps"],
+                           a["lead_accel_mps2"], a["ego_accel_mps2"], a["lead_visible"],
+                           strict=True)])
+    fig, axes = plt.subplots(6, 1, figsize=(8.5, 13.0), sharex=True)
+    ax = axes[0]
+    ax.plot(t, a["ego_speed_mps"] * 3.6, label="ego (following)")
+    ax.plot(t, a["lead_speed_mps"] * 3.6, "--", label="lead (preceding)")
+    ax.set_ylabel("speed [km/h]")
+    ax.legend(loc="best", fontsize=8)
+    ax = axes[1]
+    ax.plot(t, np.clip(ttc, 0.0, 25.5), label="TTC* (true motion)")
+    if log.statuses:
+        ts = np.array(log.status_ticks) * TICK_S
+        ax.plot(ts, [s.ttc_star_s for s in log.statuses], ".", ms=2,
+                label="TTC* (AEB_STATUS)")
+    ax.axhline(alg.ttc_brake_s, color="tab:orange", lw=0.8, label="TTC_brake")
+    ax.axhline(alg.ttc_emerg_s, color="tab:red", lw=0.8, label="TTC_emerg")
+    ax.set_ylim(0.0, 12.0)
+    ax.set_ylabel("TTC* [s]")
+    ax.legend(loc="best", fontsize=8)
+    ax = axes[2]
+    ax.plot(t, a["pressure_cmd_mpa"], label="commanded")
+    ax.plot(t, a["pressure_mpa"], label="actual")
+    ax.set_ylabel("pressure [MPa]")
+    ax.legend(loc="best", fontsize=8)
+    ax = axes[3]
+    ax.plot(t, a["ego_accel_mps2"], label="ego")
+    ax.plot(t, a["lead_accel_mps2"], "--", label="lead")
+    ax.set_ylabel("accel [m/s²]")
+    ax.legend(loc="best", fontsize=8)
+    ax = axes[4]
+    ax.plot(t, jerk_mps3(a["ego_accel_mps2"]), label="ego (10 Hz low-pass)")
+    ax.set_ylabel("jerk [m/s³]")
+    ax.legend(loc="best", fontsize=8)
+    ax = axes[5]
+    ax.plot(t, np.where(a["lead_visible"] > 0.5, a["gap_m"], np.nan))
+    ax.set_ylabel("gap [m]")
+    ax.set_xlabel("time [s]")
+    for axis in axes:
+        axis.grid(True, lw=0.3)
+    fig.suptitle(f"{sim.scenario.name} ({log.mode}{', ' + log.bus if log.bus else ''})")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+

@@ -1,0 +1,432 @@
+"""Scenarios as data: TOML files validated into a frozen :class:`Scenario`.
+
+A bad file raises :class:`ScenarioError` whose text is one line naming the key and the
+reason (``hil_sim`` prints it and exits 2). Built-in scenarios are package data in
+``hil_sim/scenarios/*.toml``; see ``docs/simulator.md`` for the schema.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from aebd.core.params import ParameterError, TyreParams, VehicleParams
+from aebd.core.types import AebState
+from hil_sim.models.driver import DriverParams
+from hil_sim.models.hydraulics import HydraulicsParams
+from hil_sim.models.lead import LeadParams, LeadSegment
+from hil_sim.models.vehicle import PlantParams
+from hil_sim.sensors.faults import FAULT_KINDS, FaultSpec
+from hil_sim.sensors.radar import RadarParams
+
+KPH = 1.0 / 3.6
+TICK_S = 0.002
+MESSAGE_FIELDS: dict[str, tuple[str, ...]] = {
+    "RADAR_LEAD": ("lead_valid", "gap_m", "rel_speed_mps", "rel_accel_mps2"),
+    "WHEEL_SPEEDS": ("fl_radps", "fr_radps", "rl_radps", "rr_radps"),
+    "EGO_MOTION": ("speed_mps", "accel_mps2", "brake_pressure_mpa", "road_grade_pct"),
+    "POWERTRAIN": ("drive_torque_nm", "accel_pedal_pct"),
+    "DRIVER_INPUT": ("brake_pedal", "aeb_switch_on"),
+}
+STATE_NAMES = tuple(s.name for s in AebState)
+
+
+class ScenarioError(ValueError):
+    """One line: ``KEY: REASON``."""
+
+
+@dataclass(frozen=True, slots=True)
+class CutIn:
+    time_s: float
+    gap_m: float
+
+
+@dataclass(frozen=True, slots=True)
+class Expectations:
+    collision: bool | None = None
+    max_state: str | None = None  # highest of STANDBY < PARTIAL_* < FULL (by enum value)
+    states_seen: tuple[str, ...] = ()
+    states_not_seen: tuple[str, ...] = ()
+    no_braking: bool | None = None
+    fault_flags_seen: int | None = None  # every bit must be seen in some AEB_STATUS
+    min_gap_m: float | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class Scenario:
+    name: str
+    description: str
+    duration_s: float
+    ego_speed_mps: float
+    lead_speed_mps: float
+    gap_m: float
+    lead: LeadParams
+    plant: PlantParams
+    hydraulics: HydraulicsParams
+    driver: DriverParams
+    radar: RadarParams
+    road_grade_pct: float = 0.0
+    lead_present: bool = True
+    cut_in: CutIn | None = None
+    faults: tuple[FaultSpec, ...] = ()
+    expect: Expectations = field(default_factory=Expectations)
+    aebd_config: tuple[tuple[str, str, object], ...] = ()  # (section, key, value) for aebd
+    source: str = ""
+
+    def aebd_config_doc(self) -> dict[str, dict[str, object]]:
+        """The scenario's settings for the controller (e.g. the radar period), as TOML tables."""
+        doc: dict[str, dict[str, object]] = {}
+        for section, key, value in self.aebd_config:
+            doc.setdefault(section, {})[key] = value
+        return doc
+
+    @property
+    def n_ticks(self) -> int:
+        return round(self.duration_s / TICK_S)
+
+
+# --- small typed readers -------------------------------------------------------------------
+
+def _check_keys(table: dict[str, Any], prefix: str, allowed: set[str]) -> None:
+    for key in table:
+        if key not in allowed:
+            raise ScenarioError(f"{prefix}{key}: unknown key (allowed: {', '.join(sorted(allowed))})")
+
+
+def _table(data: dict[str, Any], key: str, prefix: str = "") -> dict[str, Any]:
+    value = data.get(key, {})
+    if not isinstance(value, dict):
+        raise ScenarioError(f"{prefix}{key}: must be a table")
+    return value
+
+
+def _num(t: dict[str, Any], key: str, prefix: str, default: float | None = None,
+         lo: float = -math.inf, hi: float = math.inf) -> float:
+    if key not in t:
+        if default is None:
+            raise ScenarioError(f"{prefix}{key}: missing (a number is required)")
+        return default
+    v = t[key]
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        raise ScenarioError(f"{prefix}{key}: must be a finite number, got {v!r}")
+    if not lo <= v <= hi:
+        raise ScenarioError(f"{prefix}{key}: {v!r} out of range [{lo}, {hi}]")
+    return float(v)
+
+
+def _opt_num(t: dict[str, Any], key: str, prefix: str, lo: float = -math.inf,
+             hi: float = math.inf) -> float | None:
+    return _num(t, key, prefix, 0.0, lo, hi) if key in t else None
+
+
+def _bool(t: dict[str, Any], key: str, prefix: str, default: bool | None = None) -> bool:
+    if key not in t:
+        if default is None:
+            raise ScenarioError(f"{prefix}{key}: missing (true or false is required)")
+        return default
+    v = t[key]
+    if not isinstance(v, bool):
+        raise ScenarioError(f"{prefix}{key}: must be true or false, got {v!r}")
+    return v
+
+
+def _str(t: dict[str, Any], key: str, prefix: str, default: str | None = None) -> str:
+    if key not in t:
+        if default is None:
+            raise ScenarioError(f"{prefix}{key}: missing (a string is required)")
+        return default
+    v = t[key]
+    if not isinstance(v, str):
+        raise ScenarioError(f"{prefix}{key}: must be a string, got {v!r}")
+    return v
+
+
+def _speed(t: dict[str, Any], base: str, prefix: str, default: float | None = None) -> float:
+    """``BASE_kph`` or ``BASE_mps`` (exactly one), in m/s."""
+    kph, mps = f"{base}_kph", f"{base}_mps"
+    if kph in t and mps in t:
+        raise ScenarioError(f"{prefix}{kph}: give {kph} or {mps}, not both")
+    if kph in t:
+        return _num(t, kph, prefix, lo=0.0, hi=360.0) * KPH
+    if mps in t or default is None:
+        return _num(t, mps, prefix, default, lo=0.0, hi=100.0)
+    return default
+
+
+def _events(t: dict[str, Any], key: str, prefix: str) -> tuple[tuple[float, float], ...]:
+    raw = t.get(key, [])
+    if not isinstance(raw, list):
+        raise ScenarioError(f"{prefix}{key}: must be a list of [time_s, value] pairs")
+    out: list[tuple[float, float]] = []
+    for i, item in enumerate(raw):
+        if (not isinstance(item, list) or len(item) != 2
+                or not all(isinstance(x, int | float) for x in item)):
+            raise ScenarioError(f"{prefix}{key}[{i}]: must be a [time_s, value] pair of numbers")
+        out.append((float(item[0]), float(item[1])))
+    if [e[0] for e in out] != sorted(e[0] for e in out):
+        raise ScenarioError(f"{prefix}{key}: events must be in time order")
+    return tuple(out)
+
+
+# --- sections ------------------------------------------------------------------------------
+
+def _lead(data: dict[str, Any]) -> tuple[float, float, bool, LeadParams, CutIn | None]:
+    t = _table(data, "lead")
+    p = "lead."
+    _check_keys(t, p, {"speed_kph", "speed_mps", "gap_m", "present", "jerk_mps3", "segments",
+                       "cut_in"})
+    present = _bool(t, "present", p, True)
+    speed = _speed(t, "speed", p, 0.0 if not present else None)
+    gap = _num(t, "gap_m", p, 1000.0 if not present else None, lo=0.1, hi=1000.0)
+    jerk = _num(t, "jerk_mps3", p, 10.0, lo=0.1, hi=1000.0)
+    segs_raw = t.get("segments", [])
+    if not isinstance(segs_raw, list):
+        raise ScenarioError(f"{p}segments: must be an array of tables ([[lead.segments]])")
+    segs: list[LeadSegment] = []
+    for i, s in enumerate(segs_raw):
+        q = f"{p}segments[{i}]."
+        if not isinstance(s, dict):
+            raise ScenarioError(f"{p}segments[{i}]: must be a table")
+        _check_keys(s, q, {"start_s", "accel_mps2", "until_speed_kph", "until_speed_mps"})
+        until: float | None = None
+        if "until_speed_kph" in s or "until_speed_mps" in s:
+            until = _speed(s, "until_speed", q)
+        segs.append(LeadSegment(_num(s, "start_s", q, lo=0.0),
+                                _num(s, "accel_mps2", q, lo=-15.0, hi=10.0), until))
+    if [s.start_s for s in segs] != sorted(s.start_s for s in segs):
+        raise ScenarioError(f"{p}segments: must be in time order of start_s")
+    cut: CutIn | None = None
+    if "cut_in" in t:
+        c = _table(t, "cut_in", p)
+        _check_keys(c, f"{p}cut_in.", {"time_s", "gap_m"})
+        cut = CutIn(_num(c, "time_s", f"{p}cut_in.", lo=0.0),
+                    _num(c, "gap_m", f"{p}cut_in.", lo=0.1, hi=400.0))
+    return speed, gap, present, LeadParams(tuple(segs), jerk), cut
+
+
+def _plant(data: dict[str, Any]) -> tuple[PlantParams, float]:
+    road = _table(data, "road")
+    _check_keys(road, "road.", {"friction", "grade_pct"})
+    veh_t = _table(data, "vehicle")
+    vehicle_fields = set(VehicleParams.__dataclass_fields__)
+    _check_keys(veh_t, "vehicle.", vehicle_fields | {"driven_axle", "substeps", "slip_floor_mps"})
+    tyre_t = _table(data, "tyre")
+    tyre_fields = set(TyreParams.__dataclass_fields__) - {"road_friction"}
+    _check_keys(tyre_t, "tyre.", tyre_fields)
+    try:
+        vehicle = VehicleParams(**{k: _num(veh_t, k, "vehicle.") for k in veh_t
+                                   if k in vehicle_fields})
+        tyre = TyreParams(road_friction=_num(road, "friction", "road.", 1.0, lo=0.05, hi=2.0),
+                          **{k: _num(tyre_t, k, "tyre.") for k in tyre_t})
+        plant = PlantParams(vehicle, tyre, driven_axle=_str(veh_t, "driven_axle", "vehicle.",
+                                                            "rear"),  # type: ignore[arg-type]
+                            slip_floor_mps=_num(veh_t, "slip_floor_mps", "vehicle.", 0.5),
+                            substeps=int(_num(veh_t, "substeps", "vehicle.", 1, lo=1, hi=100)))
+    except ParameterError as err:
+        raise ScenarioError(f"{err.field}: {err.reason}") from None
+    except ValueError as err:
+        raise ScenarioError(f"vehicle.{err}") from None
+    return plant, _num(road, "grade_pct", "road.", 0.0, lo=-30.0, hi=30.0)
+
+
+def _hydraulics(data: dict[str, Any]) -> HydraulicsParams:
+    t = _table(data, "hydraulics")
+    p = "hydraulics."
+    _check_keys(t, p, {"time_constant_s", "max_pressure_mpa", "delay_s", "rate_limit_mpa_per_s"})
+    return HydraulicsParams(
+        time_constant_s=_num(t, "time_constant_s", p, 0.06, lo=0.0, hi=2.0),
+        max_pressure_mpa=_num(t, "max_pressure_mpa", p, 25.0, lo=0.1, hi=25.0),
+        delay_ticks=round(_num(t, "delay_s", p, 0.0, lo=0.0, hi=1.0) / TICK_S),
+        rate_limit_mpa_per_s=_num(t, "rate_limit_mpa_per_s", p, math.inf, lo=0.1),
+    )
+
+
+def _driver(data: dict[str, Any], set_speed_mps: float) -> DriverParams:
+    t = _table(data, "driver")
+    p = "driver."
+    _check_keys(t, p, {"release_delay_s", "keep_pushing", "kp_per_s", "ki_per_s2",
+                       "max_drive_torque_nm", "accel_events", "brake_events",
+                       "aeb_switch_events", "aeb_switch"})
+    switch = tuple((te, v > 0.5) for te, v in _events(t, "aeb_switch_events", p))
+    return DriverParams(
+        set_speed_mps=set_speed_mps,
+        kp_per_s=_num(t, "kp_per_s", p, 0.8, lo=0.0),
+        ki_per_s2=_num(t, "ki_per_s2", p, 0.2, lo=0.0),
+        max_drive_torque_nm=_num(t, "max_drive_torque_nm", p, 4000.0, lo=1.0, hi=5000.0),
+        release_delay_s=_num(t, "release_delay_s", p, 0.0, lo=0.0),
+        keep_pushing=_bool(t, "keep_pushing", p, False),
+        accel_events=_events(t, "accel_events", p),
+        brake_events=_events(t, "brake_events", p),
+        aeb_switch_events=switch,
+        aeb_switch_initial=_bool(t, "aeb_switch", p, True),
+    )
+
+
+def _radar(data: dict[str, Any]) -> RadarParams:
+    t = _table(data, "radar")
+    p = "radar."
+    names = set(RadarParams.__dataclass_fields__)
+    _check_keys(t, p, names)
+    kwargs: dict[str, Any] = {}
+    for k in t:
+        if k == "seed":
+            if isinstance(t[k], bool) or not isinstance(t[k], int):
+                raise ScenarioError(f"{p}seed: must be an integer")
+            kwargs[k] = t[k]
+        else:
+            kwargs[k] = _num(t, k, p)
+    try:
+        return RadarParams(**kwargs)
+    except ValueError as err:
+        raise ScenarioError(f"{p}{err}") from None
+
+
+def _faults(data: dict[str, Any]) -> tuple[FaultSpec, ...]:
+    raw = data.get("faults", [])
+    if not isinstance(raw, list):
+        raise ScenarioError("faults: must be an array of tables ([[faults]])")
+    out: list[FaultSpec] = []
+    for i, f in enumerate(raw):
+        p = f"faults[{i}]."
+        if not isinstance(f, dict):
+            raise ScenarioError(f"faults[{i}]: must be a table")
+        _check_keys(f, p, {"kind", "message", "start_s", "end_s", "field", "value"})
+        kind = _str(f, "kind", p)
+        if kind not in FAULT_KINDS:
+            raise ScenarioError(f"{p}kind: {kind!r} is not one of {', '.join(FAULT_KINDS)}")
+        msg = _str(f, "message", p)
+        if msg not in MESSAGE_FIELDS:
+            raise ScenarioError(f"{p}message: {msg!r} is not a sensor message "
+                                f"({', '.join(MESSAGE_FIELDS)})")
+        start = _num(f, "start_s", p, lo=0.0)
+        end = _num(f, "end_s", p, lo=start)
+        fld: str | None = None
+        value: float | None = None
+        if kind == "value":
+            fld = _str(f, "field", p)
+            if fld not in MESSAGE_FIELDS[msg]:
+                raise ScenarioError(f"{p}field: {fld!r} is not a field of {msg} "
+                                    f"({', '.join(MESSAGE_FIELDS[msg])})")
+            value = _num(f, "value", p)
+        elif "field" in f or "value" in f:
+            raise ScenarioError(f"{p}field: only a 'value' fault takes field and value")
+        out.append(FaultSpec(kind, msg, start, end, fld, value))  # type: ignore[arg-type]
+    return tuple(out)
+
+
+def _state_list(t: dict[str, Any], key: str) -> tuple[str, ...]:
+    raw = t.get(key, [])
+    if not isinstance(raw, list) or not all(isinstance(s, str) for s in raw):
+        raise ScenarioError(f"expect.{key}: must be a list of state names")
+    for s in raw:
+        if s not in STATE_NAMES:
+            raise ScenarioError(f"expect.{key}: {s!r} is not one of {', '.join(STATE_NAMES)}")
+    return tuple(raw)
+
+
+def _expect(data: dict[str, Any]) -> Expectations:
+    t = _table(data, "expect")
+    p = "expect."
+    _check_keys(t, p, {"collision", "max_state", "states_seen", "states_not_seen",
+                       "no_braking", "fault_flags_seen", "min_gap_m"})
+    max_state = _str(t, "max_state", p) if "max_state" in t else None
+    if max_state is not None and max_state not in STATE_NAMES[:4]:
+        raise ScenarioError(f"expect.max_state: {max_state!r} is not one of "
+                            f"{', '.join(STATE_NAMES[:4])}")
+    flags = t.get("fault_flags_seen")
+    if flags is not None and (isinstance(flags, bool) or not isinstance(flags, int)
+                              or not 0 < flags <= 255):
+        raise ScenarioError(f"expect.fault_flags_seen: must be an integer bit mask 1..255, "
+                            f"got {flags!r}")
+    return Expectations(
+        collision=_bool(t, "collision", p) if "collision" in t else None,
+        max_state=max_state,
+        states_seen=_state_list(t, "states_seen"),
+        states_not_seen=_state_list(t, "states_not_seen"),
+        no_braking=_bool(t, "no_braking", p) if "no_braking" in t else None,
+        fault_flags_seen=flags,
+        min_gap_m=_opt_num(t, "min_gap_m", p, lo=0.0),
+    )
+
+
+def _aebd(data: dict[str, Any]) -> tuple[tuple[str, str, object], ...]:
+    t = _table(data, "aebd")
+    out: list[tuple[str, str, object]] = []
+    for section, table in t.items():
+        if not isinstance(table, dict):
+            raise ScenarioError(f"aebd.{section}: must be a table of the aebd configuration")
+        for key, value in table.items():
+            if not isinstance(value, bool | int | float | str):
+                raise ScenarioError(f"aebd.{section}.{key}: must be a number, bool or string")
+            out.append((section, key, value))
+    return tuple(out)
+
+
+def parse_scenario(data: dict[str, Any], name: str, source: str = "") -> Scenario:
+    """Validate a decoded TOML document into a :class:`Scenario` (``ScenarioError`` if bad)."""
+    _check_keys(data, "", {"name", "description", "duration_s", "ego", "lead", "road", "vehicle",
+                           "tyre", "hydraulics", "driver", "radar", "faults", "expect", "aebd"})
+    ego = _table(data, "ego")
+    _check_keys(ego, "ego.", {"speed_kph", "speed_mps"})
+    ego_speed = _speed(ego, "speed", "ego.")
+    lead_speed, gap, present, lead, cut = _lead(data)
+    plant, grade = _plant(data)
+    try:
+        return Scenario(
+            name=_str(data, "name", "", name),
+            description=_str(data, "description", "", ""),
+            duration_s=_num(data, "duration_s", "", lo=TICK_S, hi=600.0),
+            ego_speed_mps=ego_speed,
+            lead_speed_mps=lead_speed,
+            gap_m=gap,
+            lead=lead,
+            plant=plant,
+            hydraulics=_hydraulics(data),
+            driver=_driver(data, ego_speed),
+            radar=_radar(data),
+            road_grade_pct=grade,
+            lead_present=present,
+            cut_in=cut,
+            faults=_faults(data),
+            expect=_expect(data),
+            aebd_config=_aebd(data),
+            source=source,
+        )
+    except ScenarioError:
+        raise
+    except ValueError as err:
+        raise ScenarioError(str(err)) from None
+
+
+def builtin_names() -> list[str]:
+    root = resources.files("hil_sim") / "scenarios"
+    return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
+
+
+def load_scenario(name_or_file: str) -> Scenario:
+    """A built-in scenario by name, or a TOML file by path; ``ScenarioError`` if bad."""
+    path = Path(name_or_file)
+    if name_or_file.endswith(".toml") or path.exists():
+        if not path.is_file():
+            raise ScenarioError(f"{name_or_file}: no such scenario file")
+        text = path.read_text(encoding="utf-8", errors="replace")
+        label, stem = str(path), path.stem
+    else:
+        res = resources.files("hil_sim") / "scenarios" / f"{name_or_file}.toml"
+        if not res.is_file():
+            raise ScenarioError(f"{name_or_file}: unknown scenario (known: "
+                                f"{', '.join(builtin_names())})")
+        text = res.read_text(encoding="utf-8")
+        label, stem = f"{name_or_file}.toml", name_or_file
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(f"{label}: not valid TOML: {err}") from None
+    try:
+        return parse_scenario(data, stem, label)
+    except ScenarioError as err:
+        raise ScenarioError(f"{label}: {err}") from None

@@ -1,0 +1,133 @@
+"""One simulated world: ego plant, lead, driver, hydraulics and sensors, advanced tick by tick.
+
+``Simulation`` is the glue of the pure models (no bus, no clock). Per tick ``k``:
+:meth:`sensor_frames` gives the frames due at ``t = k * 2 ms`` (encoded with the shared codec,
+faults injected), :meth:`on_command` stores the controller's answer, and :meth:`advance`
+moves the world to tick ``k + 1``. The command received at tick ``k`` takes effect from tick
+``k + 1`` on (ICD lockstep): the interval ``[k, k+1]`` still runs on the previous command.
+"""
+
+from __future__ import annotations
+
+from aebd.codec import (
+    AebBrakeCmd,
+    AebDatabase,
+    CanFrame,
+    DriverInput,
+    EgoMotion,
+    Encoder,
+    Powertrain,
+    WheelSpeeds,
+    load_database,
+)
+from hil_sim.models import driver, hydraulics, lead, vehicle
+from hil_sim.scenario import TICK_S, Scenario
+from hil_sim.sensors.faults import FaultInjector
+from hil_sim.sensors.radar import LeadTruth, Radar
+from hil_sim.trace import Trace
+
+POWERTRAIN_EVERY = 5  # 10 ms
+DRIVER_INPUT_EVERY = 10  # 20 ms
+NO_COMMAND = AebBrakeCmd(0.0, False, 0)
+
+
+class Simulation:
+    def __init__(self, scenario: Scenario, db: AebDatabase | None = None) -> None:
+        sc = scenario
+        self.scenario = sc
+        self.db = db if db is not None else load_database()
+        self.encoder = Encoder(self.db)
+        self.faults = FaultInjector(self.encoder, sc.faults)
+        self.radar = Radar(sc.radar, TICK_S)
+        self.tick = 0
+        self.ego = vehicle.initial_state(sc.ego_speed_mps, sc.plant)
+        self.lead = lead.LeadState(sc.gap_m, sc.lead_speed_mps, 0.0)
+        self.lead_visible = sc.lead_present and sc.cut_in is None
+        self.hyd = hydraulics.initial_state(sc.hydraulics)
+        self.driver = driver.initial_state(sc.driver, sc.plant.vehicle, sc.road_grade_pct)
+        self.active_cmd = NO_COMMAND
+        self.pending_cmd = NO_COMMAND
+        self.collision = False
+        self.impact_speed_mps = 0.0
+        self.trace = Trace()
+
+    @property
+    def t_s(self) -> float:
+        return self.tick * TICK_S
+
+    @property
+    def gap_m(self) -> float:
+        return self.lead.position_m - self.ego.position_m
+
+    @property
+    def finished(self) -> bool:
+        return self.collision or self.tick >= self.scenario.n_ticks
+
+    def sensor_frames(self) -> list[CanFrame]:
+        """Frames due at the current tick, in the order RADAR, ESC, ECM, BCM."""
+        k = self.tick
+        t = self.t_s
+        ego = self.ego
+        ld = self.lead
+        out: list[CanFrame] = []
+        truth = LeadTruth(self.lead_visible, self.gap_m, ld.speed_mps - ego.speed_mps,
+                          ld.accel_mps2 - ego.accel_mps2)
+        radar_msg = self.radar.measure(k, truth)
+        enc = self.faults.encode
+        if radar_msg is not None and (f := enc(radar_msg, t)) is not None:
+            out.append(f)
+        wf, wr = ego.omega_front_radps, ego.omega_rear_radps
+        if (f := enc(WheelSpeeds(wf, wf, wr, wr), t)) is not None:
+            out.append(f)
+        em = EgoMotion(ego.speed_mps, ego.accel_mps2, self.hyd.pressure_mpa,
+                       self.scenario.road_grade_pct)
+        if (f := enc(em, t)) is not None:
+            out.append(f)
+        if k % POWERTRAIN_EVERY == 0:
+            pt = Powertrain(self.driver.drive_torque_nm, self.driver.accel_pedal_pct)
+            if (f := enc(pt, t)) is not None:
+                out.append(f)
+        if k % DRIVER_INPUT_EVERY == 0:
+            di = DriverInput(self.driver.brake_pedal, self.driver.aeb_switch_on)
+            if (f := enc(di, t)) is not None:
+                out.append(f)
+        return out
+
+    def on_command(self, cmd: AebBrakeCmd) -> None:
+        """The controller's answer for the current tick; effective from the next tick."""
+        self.pending_cmd = cmd
+
+    def advance(self) -> None:
+        """Move the world from tick k to k + 1 on the command in effect."""
+        sc = self.scenario
+        t = self.t_s
+        cmd = self.active_cmd
+        self.trace.record(t, self.ego, self.lead, self.gap_m, self.lead_visible, cmd,
+                          self.hyd.pressure_mpa, self.driver)
+        dt = TICK_S
+        self.driver = driver.step(
+            self.driver,
+            driver.DriverInputs(t, self.ego.speed_mps, cmd.brake_req_active, sc.road_grade_pct),
+            dt, sc.driver, sc.plant.vehicle)
+        p0 = self.hyd.pressure_mpa
+        self.hyd = hydraulics.step(
+            self.hyd,
+            hydraulics.HydraulicsInputs(cmd.pressure_req_mpa, cmd.brake_req_active,
+                                        self.driver.driver_pressure_mpa),
+            dt, sc.hydraulics)
+        self.ego = vehicle.step(
+            self.ego,
+            vehicle.VehicleInputs(self.driver.drive_torque_nm, 0.5 * (p0 + self.hyd.pressure_mpa),
+                                  sc.road_grade_pct),
+            dt, sc.plant)
+        self.lead = lead.step(self.lead, t, dt, sc.lead)
+        self.tick += 1
+        if sc.cut_in is not None and not self.lead_visible and self.t_s >= sc.cut_in.time_s:
+            self.lead_visible = True
+            self.lead = lead.LeadState(self.ego.position_m + sc.cut_in.gap_m, self.lead.speed_mps,
+                                       self.lead.accel_mps2, self.lead.segment,
+                                       self.lead.segment_done)
+        if self.lead_visible and self.gap_m <= 0.0:
+            self.collision = True
+            self.impact_speed_mps = self.ego.speed_mps - self.lead.speed_mps
+        self.active_cmd = self.pending_cmd

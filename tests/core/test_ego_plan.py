@@ -1,0 +1,149 @@
+"""The ego plan: Eq. 2 substituted back, RK4 against scipy RK45, lead extrapolation."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.integrate import solve_ivp
+
+from aebd.core import ControllerParams, ttc_star
+from aebd.core.ego_plan import gap_accel_mps2, plan_ego
+from aebd.core.lead import EMPTY_HISTORY, LeadExtrapolation, add_sample, fit_lead
+from aebd.core.profiles import Cubic, ttc_profile
+from aebd.core.recovery import clamp_ttc_slope
+
+T = 0.5
+NO_LEAD_ACCEL = LeadExtrapolation(-2.0, 0.0, 0.0, -12.0, 5.0)
+
+CASES = [
+    # (gap, rel_speed, rel_accel, ttc slope) - TTC*(t0) follows from the first three.
+    (30.0, -8.0, -1.0, -1.0),
+    (50.0, -5.0, -2.55, -2.0),
+    (20.0, -2.0, -6.0, -8.0),
+    (12.0, -4.0, 0.0, 0.5),
+    (40.0, 2.0, -4.0, -1.0),
+]
+
+
+def _profile(gap: float, v: float, a: float, slope: float) -> Cubic:
+    y0 = ttc_star(gap, v, a)
+    return ttc_profile(y0, clamp_ttc_slope(y0, slope, ControllerParams()), 5.0, T)
+
+
+@pytest.mark.parametrize(("gap", "v", "a", "slope"), CASES)
+def test_planned_motion_reproduces_ttc_profile(gap: float, v: float, a: float, slope: float) -> None:
+    ttc = _profile(gap, v, a, slope)
+    plan = plan_ego(ttc, gap, v, 25.0, NO_LEAD_ACCEL, 50)
+    # The ODE's initial acceleration equals the measured one (TTC*(t0) is a root).
+    assert plan.rel_accel_mps2[0] == pytest.approx(a, abs=1e-9)
+    for tau, s, sd, sdd in zip(
+        plan.tau_s, plan.gap_m, plan.rel_speed_mps, plan.rel_accel_mps2, strict=True
+    ):
+        assert ttc_star(s, sd, sdd) == pytest.approx(ttc.value(tau), rel=1e-9)
+
+
+@pytest.mark.parametrize(("gap", "v", "a", "slope"), CASES)
+def test_rk4_matches_rk45(gap: float, v: float, a: float, slope: float) -> None:
+    ttc = _profile(gap, v, a, slope)
+    plan = plan_ego(ttc, gap, v, 25.0, NO_LEAD_ACCEL, 50)
+
+    def rhs(t: float, y: np.ndarray) -> list[float]:
+        return [y[1], gap_accel_mps2(y[0], y[1], ttc.value(t))]
+
+    ref = solve_ivp(rhs, (0.0, T), [gap, v], method="RK45", rtol=1e-10, atol=1e-12,
+                    t_eval=list(plan.tau_s))
+    assert ref.success
+    for i, s in enumerate(plan.gap_m):
+        assert s == pytest.approx(ref.y[0][i], rel=1e-6)
+        assert plan.rel_speed_mps[i] == pytest.approx(ref.y[1][i], rel=1e-6, abs=1e-6)
+
+
+def test_rk4_coarse_grid_would_fail_a_tight_tolerance() -> None:
+    """Four steps on a stiff-ish profile are measurably off: the comparison above can fail."""
+    gap, v, a, slope = CASES[2]
+    ttc = _profile(gap, v, a, slope)
+    fine = plan_ego(ttc, gap, v, 25.0, NO_LEAD_ACCEL, 400)
+    coarse = plan_ego(ttc, gap, v, 25.0, NO_LEAD_ACCEL, 4)
+    assert abs(coarse.gap_m[-1] - fine.gap_m[-1]) / fine.gap_m[-1] > 1e-6
+
+
+@settings(max_examples=200)
+@given(
+    y0=st.floats(min_value=0.5, max_value=5.0),
+    slope=st.floats(min_value=-1e6, max_value=1e6),
+)
+def test_slope_clamp_keeps_the_profile_positive(y0: float, slope: float) -> None:
+    params = ControllerParams()
+    m = clamp_ttc_slope(y0, slope, params)
+    c = ttc_profile(y0, m, params.algorithm.ttc_brake_s, T)
+    assert min(c.value(T * k / 200) for k in range(201)) > 0.0
+
+
+def test_ego_motion_from_lead_and_gap() -> None:
+    lead = LeadExtrapolation(-3.0, 0.0, 0.0, -12.0, 5.0)
+    ttc = _profile(30.0, -8.0, -1.0, -1.0)
+    plan = plan_ego(ttc, 30.0, -8.0, 22.0, lead, 50)
+    for i in range(len(plan.tau_s)):
+        assert plan.ego_speed_mps[i] == pytest.approx(plan.lead_speed_mps[i] - plan.rel_speed_mps[i])
+        assert plan.ego_accel_mps2[i] == pytest.approx(
+            plan.lead_accel_mps2[i] - plan.rel_accel_mps2[i])
+        assert plan.lead_speed_mps[i] == pytest.approx(22.0 - 3.0 * plan.tau_s[i], rel=1e-12)
+
+
+def test_lead_speed_stops_at_zero() -> None:
+    lead = LeadExtrapolation(-10.0, 0.0, 0.0, -12.0, 5.0)
+    ttc = _profile(30.0, -2.0, -9.0, -1.0)
+    plan = plan_ego(ttc, 30.0, -2.0, 2.0, lead, 50)
+    assert min(plan.lead_speed_mps) == 0.0
+    stopped = [i for i, v in enumerate(plan.lead_speed_mps) if v == 0.0]
+    assert all(plan.lead_accel_mps2[i] == 0.0 for i in stopped)
+
+
+# --- lead extrapolation ------------------------------------------------------------------
+
+
+def _history(times: list[float], accels: list[float], window: float = 0.2):  # type: ignore[no-untyped-def]
+    h = EMPTY_HISTORY
+    for t, a in zip(times, accels, strict=True):
+        h = add_sample(h, t, a, window)
+    return h
+
+
+def test_fit_recovers_a_quadratic_exactly() -> None:
+    times = [0.002 * k for k in range(100)]
+    t0 = times[-1]
+    accels = [-1.0 + 3.0 * (t - t0) - 20.0 * (t - t0) ** 2 for t in times]
+    fit = fit_lead(_history(times, accels), t0, -12.0, 5.0, 0.0)
+    assert (fit.b0, fit.b1, fit.b2) == pytest.approx((-1.0, 3.0, -20.0), rel=1e-6, abs=1e-8)
+    assert fit.accel_mps2(0.1) == pytest.approx(-1.0 + 0.3 - 0.2)
+
+
+def test_fit_lower_orders_with_few_samples() -> None:
+    one = fit_lead(_history([1.0], [-2.0]), 1.0, -12.0, 5.0, 9.0)
+    assert (one.b0, one.b1, one.b2) == (-2.0, 0.0, 0.0)
+    two = fit_lead(_history([1.0, 1.1], [-2.0, -3.0]), 1.1, -12.0, 5.0, 9.0)
+    assert (two.b0, two.b1, two.b2) == pytest.approx((-3.0, -10.0, 0.0))
+    none = fit_lead(EMPTY_HISTORY, 1.0, -12.0, 5.0, -4.5)
+    assert none.accel_mps2(0.3) == -4.5
+
+
+def test_fit_is_clamped() -> None:
+    fit = LeadExtrapolation(-1.0, -100.0, 0.0, -12.0, 5.0)
+    assert fit.accel_mps2(0.5) == -12.0
+    fit = LeadExtrapolation(1.0, 100.0, 0.0, -12.0, 5.0)
+    assert fit.accel_mps2(0.5) == 5.0
+
+
+def test_history_window_and_new_samples_only() -> None:
+    h = _history([0.002 * k for k in range(500)], [0.0] * 500, window=0.2)
+    assert h.times_s[-1] - h.times_s[0] <= 0.2 + 1e-9
+    assert len(h.times_s) == 101
+    same = add_sample(h, h.times_s[-1], 5.0, 0.2)
+    assert same is h  # the same radar sample seen on a later cycle is not added again
+    slow = _history([0.05 * k for k in range(20)], [float(k) for k in range(20)], window=0.2)
+    assert len(slow.times_s) == 5  # 20 Hz radar: 0.2 s holds five samples
+    assert math.isclose(slow.accels_mps2[-1], 19.0)

@@ -1,0 +1,174 @@
+"""Reader: candump -L lines parsed or rejected with a reason, reported with line numbers,
+unusable files refused in one line, memory flat on long logs."""
+
+from __future__ import annotations
+
+import gzip
+import tracemalloc
+from pathlib import Path
+
+import pytest
+
+from aebd.logs import LogError, open_log
+from aebd.logs.reader import MAX_LINE_CHARS, parse_candump_line
+
+GOOD = "(1700000000.123456) can0 120#0011223344556677"
+
+
+@pytest.mark.parametrize(
+    ("line", "expected"),
+    [
+        (GOOD, (1700000000.123456, 0x120, bytes.fromhex("0011223344556677"), None)),
+        (GOOD + " R", (1700000000.123456, 0x120, bytes.fromhex("0011223344556677"), True)),
+        (GOOD + " T\n", (1700000000.123456, 0x120, bytes.fromhex("0011223344556677"), False)),
+        ("(0.000000) vcan0 7F0#", (0.0, 0x7F0, b"", None)),
+        ("(1.5) can1 12345678#AA", (1.5, 0x12345678, b"\xaa", None)),
+    ],
+)
+def test_good_lines(line: str, expected: tuple[float, int, bytes, bool | None]) -> None:
+    assert parse_candump_line(line) == expected
+
+
+@pytest.mark.parametrize(
+    ("line", "reason"),
+    [
+        ("garbage", "not a candump -L line"),
+        ("1700000000.1 can0 120#00", "bad timestamp"),
+        ("(abc) can0 120#00", "bad timestamp"),
+        ("(nan) can0 120#00", "bad timestamp"),
+        ("(1.0) can0 12000", "no '#'"),
+        ("(1.0) can0 1200#00", "bad identifier"),
+        ("(1.0) can0 XYZ#00", "bad identifier"),
+        ("(1.0) can0 120#0011223", "truncated payload"),
+        ("(1.0) can0 120#00112233445566778899", "payload of 10 bytes"),
+        ("(1.0) can0 120#00ZZ", "bad payload"),
+        ("(1.0) can0 120#R", "remote frame"),
+        ("(1.0) can0 120##100112233", "CAN FD frame"),
+        ("(1.0) can0 20000080#0000000000000000", "error frame"),
+        ("(1.0) can0 120#00 X", "unexpected field"),
+    ],
+)
+def test_bad_lines_give_a_reason(line: str, reason: str) -> None:
+    result = parse_candump_line(line)
+    assert isinstance(result, str) and reason in result
+
+
+def test_bad_lines_are_reported_with_line_numbers_and_skipped(tmp_path: Path) -> None:
+    path = tmp_path / "bad.log"
+    lines = [
+        "(1.000000) can0 120#0011223344556677",
+        "this is not a frame",
+        "",
+        "(1.002000) can0 130#00112233",
+        "(1.001000) can0 140#0011223344556677",  # goes backwards
+        "(1.004000) can0 120#00112",  # truncated
+        "\x00\x01\xff binary junk",
+        "(1.006000) can0 7F0#0100000000000000 R",
+    ]
+    path.write_text("\n".join(lines) + "\n")
+    reader = open_log(path, max_reported=3)
+    frames = list(reader)
+    assert [f.line for f in frames] == [1, 4, 8]
+    assert [f.arbitration_id for f in frames] == [0x120, 0x130, 0x7F0]
+    assert frames[1].data == bytes.fromhex("00112233")  # short payloads are kept
+    assert reader.skipped == 4 and reader.frames == 3 and reader.lines == 8
+    assert reader.issues[0].startswith(f"{path}:2: not a candump -L line")
+    assert reader.issues[1].startswith(f"{path}:5: timestamp goes backwards")
+    assert reader.issues[2].startswith(f"{path}:6: truncated payload")
+    assert len(reader.issues) == 3  # the rest only counted
+    assert sum(reader.skipped_by_reason.values()) == 4
+
+
+def test_overlong_line_is_skipped_without_reading_it_whole(tmp_path: Path) -> None:
+    path = tmp_path / "long.log"
+    path.write_text(GOOD + "\n" + "A" * (3 * MAX_LINE_CHARS + 7) + "\n" + GOOD + " R\n")
+    reader = open_log(path)
+    assert [f.line for f in reader] == [1, 3]
+    assert reader.issues == [f"{path}:2: line longer than {MAX_LINE_CHARS} characters"]
+
+
+def test_gzip_and_truncated_gzip(tmp_path: Path) -> None:
+    text = "".join(f"({k * 0.002:.6f}) can0 120#00112233445566{k % 100:02d}\n"
+                   for k in range(20000))
+    path = tmp_path / "run.log.gz"
+    path.write_bytes(gzip.compress(text.encode()))
+    assert sum(1 for _ in open_log(path)) == 20000
+    cut = tmp_path / "cut.log.gz"
+    cut.write_bytes(path.read_bytes()[: len(path.read_bytes()) // 2])
+    reader = open_log(cut)
+    n = sum(1 for _ in reader)
+    assert 0 < n < 20000
+    assert reader.stopped_early is not None and "unreadable from here" in reader.stopped_early
+
+
+@pytest.mark.parametrize(
+    ("name", "content", "message"),
+    [
+        ("empty.log", b"", "empty file"),
+        ("run.csv", b"x", "unknown log format '.csv'"),
+        ("missing.log", None, "no such file"),
+    ],
+)
+def test_unusable_files_are_one_line_errors(tmp_path: Path, name: str, content: bytes | None,
+                                            message: str) -> None:
+    path = tmp_path / name
+    if content is not None:
+        path.write_bytes(content)
+    with pytest.raises(LogError, match=message) as info:
+        open_log(path)
+    assert "\n" not in str(info.value)
+
+
+def test_directory_and_unreadable_file(tmp_path: Path) -> None:
+    (tmp_path / "d.log").mkdir()
+    with pytest.raises(LogError, match="not a regular file"):
+        open_log(tmp_path / "d.log")
+    path = tmp_path / "secret.log"
+    path.write_text(GOOD + "\n")
+    path.chmod(0)
+    try:
+        if path.open("rb"):  # running as root: permissions do not apply; skip that part
+            pytest.skip("running as root: cannot make a file unreadable")
+    except PermissionError:
+        with pytest.raises(LogError, match="cannot read"):
+            open_log(path)
+    finally:
+        path.chmod(0o600)
+
+
+def test_garbage_blf_stops_with_a_message(tmp_path: Path) -> None:
+    path = tmp_path / "junk.blf"
+    path.write_bytes(b"LOGG" + b"\x00" * 300 + b"\xff" * 100)
+    reader = open_log(path)
+    try:
+        frames = list(reader)
+    except LogError as exc:  # python-can refused the header: also one clear line
+        assert "\n" not in str(exc)
+        return
+    assert frames == [] or reader.stopped_early is not None
+
+
+def _lines(start: int, n: int) -> list[str]:
+    return [f"({k * 0.0004:.6f}) can0 {0x120 + 0x10 * (k % 5):03X}#C3106419{k % 65536:04X}0000\n"
+            for k in range(start, start + n)]
+
+
+@pytest.mark.slow
+def test_memory_stays_flat_on_a_long_log(tmp_path: Path) -> None:
+    """300 000 lines (~12 MB): the reader's peak memory must not grow with the file."""
+    path = tmp_path / "long.log"
+    with path.open("w") as f:
+        for chunk in range(10):
+            f.writelines(_lines(chunk * 30000, 30000))
+    tracemalloc.start()
+    try:
+        reader = open_log(path)
+        count = 0
+        for frame in reader:
+            count += len(frame.data) > 0
+        _, peak_b = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert count == 300000 and reader.skipped == 0
+    assert path.stat().st_size > 10_000_000
+    assert peak_b < 2_000_000, f"peak {peak_b} B while reading a {path.stat().st_size} B log"

@@ -1,0 +1,114 @@
+"""Regenerate the golden logs of ``tests/data/`` on purpose (see docs/logs.md).
+
+Each golden log is an in-process lockstep closed loop: ``hil_sim``'s lockstep runner pumping
+aebd's :class:`BusClockServer` over python-can's ``virtual`` bus (a fresh channel per run,
+nothing leaves the process), recorded on the simulator's side: per tick the sensor frames,
+SIM_CLOCK k and the daemon's AEB_BRAKE_CMD / AEB_STATUS. Replaying one with
+``aebd replay FILE --compare`` must reproduce every command bit for bit; when a behaviour
+change is intended, run this, look at the diff of the summaries it prints, and commit.
+
+Usage: ``python tools/regen_golden.py [--out DIR] [--only NAME ...] [--ticks N]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import uuid
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import can
+
+from aebd.codec import AebStatus, decode, load_database
+from aebd.config import AebdConfig
+from aebd.logs import LogError, open_log, open_recorder
+from aebd.runtime.bus import AEBD_RECEIVE_IDS, open_bus
+from aebd.runtime.cycle import ControlCycle
+from aebd.runtime.lockstep import BusClockServer
+from hil_sim.lockstep import LockstepOptions, run_lockstep
+from hil_sim.scenario import ScenarioError, load_scenario
+from hil_sim.simulation import Simulation
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA_DIR = ROOT / "tests" / "data"
+
+
+@dataclass(frozen=True, slots=True)
+class Golden:
+    name: str  # file stem in tests/data
+    scenario: str  # hil_sim built-in scenario name or TOML path
+    duration_s: float | None = None  # None: the scenario's own
+
+
+#: The golden set: the paper's two scenarios plus others as hil_sim provides them.
+GOLDEN: tuple[Golden, ...] = (
+    Golden("paper_partial", "paper_partial"),
+    Golden("paper_full", "paper_full"),
+)
+
+
+def record(golden: Golden, out_dir: Path) -> Path:
+    """Run one closed loop in-process and record it to ``out_dir/<name>.log.gz``."""
+    scenario = load_scenario(golden.scenario)
+    if golden.duration_s is not None:
+        scenario = replace(scenario, duration_s=golden.duration_s)
+    db = load_database()
+    channel = f"aebd-golden-{uuid.uuid4().hex}"
+    sim_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
+    daemon_bus = open_bus("virtual", channel, {}, AEBD_RECEIVE_IDS)
+    path = out_dir / f"{golden.name}.log.gz"
+    recorder = open_recorder(path, capacity=1 << 22)
+    try:
+        server = BusClockServer(ControlCycle(AebdConfig(), db), daemon_bus)
+        run = run_lockstep(Simulation(scenario, db), sim_bus, LockstepOptions(),
+                           after_clock=lambda: _pump(server), recorder=recorder)
+    finally:
+        recorder.close()
+        sim_bus.shutdown()
+        daemon_bus.shutdown()
+    if recorder.dropped or recorder.error:
+        raise SystemExit(f"{path}: recording lost frames ({recorder.dropped} dropped, "
+                         f"{recorder.error})")
+    if run.error:
+        raise SystemExit(f"{golden.name}: {run.error}")
+    return path
+
+
+def _pump(server: BusClockServer) -> None:
+    while server.poll(0.0):
+        pass
+
+
+def summary(path: Path) -> str:
+    db = load_database()
+    states: dict[int, int] = {}
+    frames = 0
+    for frame in open_log(path):
+        frames += 1
+        msg = decode(db, frame.arbitration_id, frame.data).message
+        if isinstance(msg, AebStatus):
+            states[msg.state] = states.get(msg.state, 0) + 1
+    return f"{path.name}: {frames} frames, {path.stat().st_size} B, AEB_STATE counts {states}"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", type=Path, default=DATA_DIR, help="directory (tests/data)")
+    parser.add_argument("--only", nargs="*", default=None, metavar="NAME")
+    args = parser.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    for golden in GOLDEN:
+        if args.only and golden.name not in args.only:
+            continue
+        try:
+            path = record(golden, args.out)
+            print(summary(path))
+        except (ScenarioError, LogError) as exc:
+            print(f"regen_golden: {golden.name}: {exc}", file=sys.stderr)
+            return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
