@@ -19,7 +19,7 @@ from aebd.core import ControllerParams, Inputs, initial_state, step
 def _percentile(sorted_us: list[float], q: float) -> float:
     if not sorted_us:
         return float("nan")
-    i = min(int(round(q * (len(sorted_us) - 1))), len(sorted_us) - 1)
+    i = min(round(q * (len(sorted_us) - 1)), len(sorted_us) - 1)
     return sorted_us[i]
 
 
@@ -36,8 +36,23 @@ def run(cycles: int) -> tuple[list[float], list[float]]:
         cycle_t = t % 6.0
         a_l = -3.0 if 0.5 <= cycle_t < 2.5 else (1.5 if cycle_t >= 4.0 and v_l < 30.0 else 0.0)
         a_e = -2.2 * p_act - 0.25
-        inputs = Inputs(True, gap, v_l - v_e, a_l - a_e, t, v_e, a_e, p_act, 0.0,
-                        (v_e / 0.353,) * 4, 0.0, 0.0, False, True, 0)
+        inputs = Inputs(
+            True,
+            gap,
+            v_l - v_e,
+            a_l - a_e,
+            t,
+            v_e,
+            a_e,
+            p_act,
+            0.0,
+            (v_e / 0.353,) * 4,
+            0.0,
+            0.0,
+            False,
+            True,
+            0,
+        )
         before = state.plan
         t0 = time.perf_counter_ns()
         state, out = step(params, state, inputs, t)
@@ -69,8 +84,10 @@ def main() -> None:
     for name, xs in (("no replan", plain), ("replan", replan)):
         xs.sort()
         med = statistics.median(xs) if xs else float("nan")
-        print(f"{name:10s} n={len(xs):6d} median={med:7.1f} us  p99={_percentile(xs, 0.99):7.1f} us"
-              f"  max={xs[-1] if xs else float('nan'):8.1f} us")
+        print(
+            f"{name:10s} n={len(xs):6d} median={med:7.1f} us  p99={_percentile(xs, 0.99):7.1f} us"
+            f"  max={xs[-1] if xs else float('nan'):8.1f} us"
+        )
 
 
 if __name__ == "__main__":

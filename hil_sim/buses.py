@@ -60,4 +60,4 @@ def default_bus() -> tuple[BusSpec, str]:
     """(bus, why) for a run that spawns its own daemon."""
     if vcan0_usable():
         return BusSpec("socketcan", "vcan0"), "socketcan vcan0 exists and AF_CAN works"
-    return unique_udp_bus(), "no usable vcan0 (no AF_CAN or no interface): udp_multicast on this host"
+    return unique_udp_bus(), "no usable vcan0 (no AF_CAN or no vcan0): udp_multicast on this host"

@@ -55,14 +55,15 @@ class Daemon:
     def __init__(self, bus: BusSpec, clock: str, log_path: Path,
                  config_doc: dict[str, Any] | None = None) -> None:
         self.log_path = log_path
-        self._cfg_file: Any = None
         cmd = [sys.executable, "-m", "aebd", "run", "--clock", clock, *bus.cli_args()]
         if config_doc:
-            self._cfg_file = tempfile.NamedTemporaryFile(
-                "w", suffix=".toml", prefix="aebd-", delete=False)
-            self._cfg_file.write(to_toml(config_doc))
-            self._cfg_file.close()
-            cmd += ["--config", self._cfg_file.name]
+            with tempfile.NamedTemporaryFile("w", suffix=".toml", prefix="aebd-",
+                                             delete=False) as cfg:
+                cfg.write(to_toml(config_doc))
+            self._cfg_path: Path | None = Path(cfg.name)
+            cmd += ["--config", cfg.name]
+        else:
+            self._cfg_path = None
         self.cmd = cmd
         self._log: TextIO = log_path.open("w", encoding="utf-8")
         self.proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=self._log,
@@ -86,8 +87,8 @@ class Daemon:
         if problem is None and code != 0:
             problem = f"aebd exited with code {code} (see {self.log_path})"
         self._log.close()
-        if self._cfg_file is not None:
-            Path(self._cfg_file.name).unlink(missing_ok=True)
+        if self._cfg_path is not None:
+            self._cfg_path.unlink(missing_ok=True)
         return problem
 
     def tail(self, n: int = 5) -> str:

@@ -6,7 +6,7 @@ For tick k: send every sensor frame due at tick k, then SIM_CLOCK(k, 2000 us); c
 tick k+1. On a timeout the SIM_CLOCK of the same tick is sent again (the daemon answers a
 repeat without running a second cycle), at most ``max_retries`` times; until the very first
 answer (daemon starting) the tick-0 frames are re-sent for up to ``startup_timeout_s``. A
-controller that stops answering ends the run with :class:`ControllerTimeout` naming the tick.
+controller that stops answering ends the run with :class:`ControllerTimeoutError` naming the tick.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from hil_sim.simulation import Simulation
 PERIOD_US = round(TICK_S * 1e6)
 
 
-class ControllerTimeout(RuntimeError):
+class ControllerTimeoutError(RuntimeError):
     """The controller did not answer; ``tick`` is the tick it did not answer."""
 
     def __init__(self, tick: int, retries: int) -> None:
@@ -42,6 +42,9 @@ class LockstepOptions:
     startup_timeout_s: float = 15.0
 
 
+DEFAULT_OPTIONS = LockstepOptions()
+
+
 def _msg(arbitration_id: int, data: bytes) -> can.Message:
     return can.Message(arbitration_id=arbitration_id, data=data, is_extended_id=False)
 
@@ -49,7 +52,7 @@ def _msg(arbitration_id: int, data: bytes) -> can.Message:
 def run_lockstep(
     sim: Simulation,
     bus: can.BusABC,
-    options: LockstepOptions = LockstepOptions(),
+    options: LockstepOptions = DEFAULT_OPTIONS,
     after_clock: Callable[[], None] | None = None,
     recorder: Recorder | None = None,
     bus_name: str = "",
@@ -93,7 +96,7 @@ def run_lockstep(
                     now = time.monotonic()
                     if now >= give_up or (not first and retries >= options.max_retries):
                         log.clock_retries += retries
-                        raise ControllerTimeout(k, retries)
+                        raise ControllerTimeoutError(k, retries)
                     if first:
                         for m in sensor:
                             send(m)
@@ -122,7 +125,7 @@ def run_lockstep(
             sim.advance()
             if progress is not None:
                 progress(k)
-    except ControllerTimeout as err:
+    except ControllerTimeoutError as err:
         log.error = str(err)
     log.wall_s = time.perf_counter() - t_wall0
     return log

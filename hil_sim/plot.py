@@ -8,15 +8,15 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from aebd.core.params import AlgorithmParams  # noqa: E402
-from hil_sim.report import arrays, jerk_mps3  # noqa: E402
-from hil_sim.runlog import RunLog  # noqa: E402
-from hil_sim.scenario import TICK_S  # noqa: E402
-from hil_sim.simulation import Simulation  # noqa: E402
-from hil_sim.ttc import ttc_star_s  # noqa: E402
+from aebd.core.params import AlgorithmParams
+from hil_sim.report import arrays, jerk_mps3
+from hil_sim.runlog import RunLog
+from hil_sim.scenario import TICK_S
+from hil_sim.simulation import Simulation
+from hil_sim.ttc import ttc_star_s
 
 
 def plot_run(sim: Simulation, log: RunLog, path: Path,

@@ -14,7 +14,7 @@ from collections.abc import Callable
 import can
 
 from aebd.logs import Recorder
-from hil_sim.lockstep import ControllerTimeout
+from hil_sim.lockstep import ControllerTimeoutError
 from hil_sim.runlog import ControllerFrames, RunLog
 from hil_sim.scenario import TICK_S
 from hil_sim.simulation import Simulation
@@ -44,7 +44,7 @@ def run_realtime(
     log = RunLog(mode="realtime", bus=bus_name)
     frames = ControllerFrames(sim.db, log)
     if not wait_for_controller(bus, startup_timeout_s):
-        log.error = str(ControllerTimeout(0, 0)).replace("stopped answering", "never answered")
+        log.error = str(ControllerTimeoutError(0, 0)).replace("stopped answering", "never answered")
         return log, 0
     while bus.recv(timeout=0.0) is not None:  # start on a clean queue
         pass

@@ -3,7 +3,9 @@
 Jerk: the ego acceleration (what EGO_MOTION carries, sampled every 2 ms) is low-pass
 filtered with a zero-phase 2nd-order Butterworth at ``JERK_CUTOFF_HZ`` (10 Hz, ISO 2631's
 comfort band ends well below) and then differentiated by central differences; peak and RMS
-are over the whole run. States come from AEB_STATUS (held until the next one), zones from the
+are over the samples where the ego moves faster than ``JERK_MIN_SPEED_MPS`` (1 m/s), so that
+the stop of a locked-wheel emergency stop (deceleration to zero within a tick) does not
+mask the braking's own jerk. States come from AEB_STATUS (held until the next one), zones from the
 AEB_MODE of the command in effect at each tick.
 """
 
@@ -24,6 +26,8 @@ from hil_sim.trace import Trace
 from hil_sim.ttc import ttc_star_s
 
 JERK_CUTOFF_HZ = 10.0
+JERK_MIN_SPEED_MPS = 1.0
+TTC_CAP_S = 25.5  # as AEB_STATUS: 25.5 means no collision predicted or at least 25.5 s
 FULL = int(AebMode.FULL)
 
 
@@ -132,7 +136,8 @@ def build_report(sim: Simulation, log: RunLog, include_hex: bool = True) -> dict
     mode = a["mode"].astype(int)
     active = a["req_active"] > 0.5
     full = (mode == FULL) & active
-    jerk = jerk_mps3(a["ego_accel_mps2"])
+    jerk_all = jerk_mps3(a["ego_accel_mps2"])
+    jerk = jerk_all[a["ego_speed_mps"] > JERK_MIN_SPEED_MPS]
     first_brake = _first(active & (a["pressure_cmd_mpa"] > 0.0), t)
     if first_brake is None:
         first_brake = _first(active, t)
@@ -169,7 +174,7 @@ def build_report(sim: Simulation, log: RunLog, include_hex: bool = True) -> dict
         "collision": bool(sim.collision),
         "impact_speed_mps": round(sim.impact_speed_mps, 3) if sim.collision else 0.0,
         "min_gap_m": _round(float(gap_vis.min())) if gap_vis.size else None,
-        "min_ttc_star_s": _round(float(ttc.min())) if n else None,
+        "min_ttc_star_s": _round(min(float(ttc.min()), TTC_CAP_S)) if n else None,
         "min_ttc_star_reported_s": _round(min(reported_ttc)) if reported_ttc else None,
         "first_fcw_s": _round(first_fcw),
         "fcw_lead_time_before_full_s": _round(first_full - first_fcw)
@@ -186,8 +191,8 @@ def build_report(sim: Simulation, log: RunLog, include_hex: bool = True) -> dict
         "time_in_state_s": in_state,
         "peak_decel_mps2": _round(float(-a["ego_accel_mps2"].min())) if n else None,
         "lead_peak_decel_mps2": _round(float(-a["lead_accel_mps2"].min())) if n else None,
-        "peak_jerk_mps3": _round(float(np.abs(jerk).max())) if n else None,
-        "rms_jerk_mps3": _round(float(np.sqrt(np.mean(jerk * jerk)))) if n else None,
+        "peak_jerk_mps3": _round(float(np.abs(jerk).max())) if jerk.size else None,
+        "rms_jerk_mps3": _round(float(np.sqrt(np.mean(jerk * jerk)))) if jerk.size else None,
         "peak_pressure_cmd_mpa": _round(float(a["pressure_cmd_mpa"].max())) if n else None,
         "peak_pressure_mpa": _round(float(a["pressure_mpa"].max())) if n else None,
         "final_ego_speed_mps": _round(float(a["ego_speed_mps"][-1])) if n else None,
@@ -214,8 +219,9 @@ def build_report(sim: Simulation, log: RunLog, include_hex: bool = True) -> dict
 def summary_line(rep: dict[str, Any]) -> str:
     exp = "met" if rep["expectations_met"] else "NOT met: " + ", ".join(
         k for k, e in rep["expectations"].items() if not e["met"])
+    states = ">".join(n for _, n in rep["state_sequence"])
     return (f"{rep['scenario']}: collision={'yes' if rep['collision'] else 'no'} "
             f"min_gap={rep['min_gap_m']} m first_brake={rep['first_brake_request_s']} s "
             f"full={rep['first_full_s']} s peak_decel={rep['peak_decel_mps2']} m/s^2 "
-            f"peak_jerk={rep['peak_jerk_mps3']} m/s^3 states={'>'.join(n for _, n in rep['state_sequence'])} "
+            f"peak_jerk={rep['peak_jerk_mps3']} m/s^3 states={states} "
             f"expectations {exp}" + (f" ERROR: {rep['error']}" if rep["error"] else ""))

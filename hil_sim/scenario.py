@@ -94,7 +94,8 @@ class Scenario:
 def _check_keys(table: dict[str, Any], prefix: str, allowed: set[str]) -> None:
     for key in table:
         if key not in allowed:
-            raise ScenarioError(f"{prefix}{key}: unknown key (allowed: {', '.join(sorted(allowed))})")
+            raise ScenarioError(
+                f"{prefix}{key}: unknown key (allowed: {', '.join(sorted(allowed))})")
 
 
 def _table(data: dict[str, Any], key: str, prefix: str = "") -> dict[str, Any]:
@@ -249,7 +250,7 @@ def _driver(data: dict[str, Any], set_speed_mps: float) -> DriverParams:
     t = _table(data, "driver")
     p = "driver."
     _check_keys(t, p, {"release_delay_s", "keep_pushing", "kp_per_s", "ki_per_s2",
-                       "max_drive_torque_nm", "accel_events", "brake_events",
+                       "max_drive_torque_nm", "max_power_w", "accel_events", "brake_events",
                        "aeb_switch_events", "aeb_switch"})
     switch = tuple((te, v > 0.5) for te, v in _events(t, "aeb_switch_events", p))
     return DriverParams(
@@ -257,6 +258,7 @@ def _driver(data: dict[str, Any], set_speed_mps: float) -> DriverParams:
         kp_per_s=_num(t, "kp_per_s", p, 0.8, lo=0.0),
         ki_per_s2=_num(t, "ki_per_s2", p, 0.2, lo=0.0),
         max_drive_torque_nm=_num(t, "max_drive_torque_nm", p, 4000.0, lo=1.0, hi=5000.0),
+        max_power_w=_num(t, "max_power_w", p, 150000.0, lo=1000.0, hi=1e6),
         release_delay_s=_num(t, "release_delay_s", p, 0.0, lo=0.0),
         keep_pushing=_bool(t, "keep_pushing", p, False),
         accel_events=_events(t, "accel_events", p),

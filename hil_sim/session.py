@@ -12,7 +12,7 @@ import can
 
 from aebd.codec import AebDatabase
 from aebd.logs import Recorder
-from hil_sim.lockstep import LockstepOptions, run_lockstep
+from hil_sim.lockstep import DEFAULT_OPTIONS, LockstepOptions, run_lockstep
 from hil_sim.realtime import run_realtime
 from hil_sim.report import build_report
 from hil_sim.runlog import RunLog
@@ -38,7 +38,7 @@ def run_scenario(
     db: AebDatabase | None = None,
     after_clock: Callable[[], None] | None = None,
     recorder: Recorder | None = None,
-    options: LockstepOptions = LockstepOptions(),
+    options: LockstepOptions = DEFAULT_OPTIONS,
     progress: Callable[[int], None] | None = None,
 ) -> RunResult:
     sim = Simulation(scenario, db)

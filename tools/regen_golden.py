@@ -2,8 +2,10 @@
 
 Each golden log is an in-process lockstep closed loop: ``hil_sim``'s lockstep runner pumping
 aebd's :class:`BusClockServer` over python-can's ``virtual`` bus (a fresh channel per run,
-nothing leaves the process), recorded on the simulator's side: per tick the sensor frames,
-SIM_CLOCK k and the daemon's AEB_BRAKE_CMD / AEB_STATUS. Replaying one with
+nothing leaves the process). Most are recorded on the simulator's side (per tick the sensor
+frames, SIM_CLOCK k and the daemon's AEB_BRAKE_CMD / AEB_STATUS: replayed on the lockstep
+clock); ``*_aebd`` ones by the daemon's own recorder (inputs stamped with the tick time, no
+SIM_CLOCK, the shutdown frames at the end: replayed on the logged commands). Replaying one with
 ``aebd replay FILE --compare`` must reproduce every command bit for bit; when a behaviour
 change is intended, run this, look at the diff of the summaries it prints, and commit.
 
@@ -38,13 +40,20 @@ DATA_DIR = ROOT / "tests" / "data"
 class Golden:
     name: str  # file stem in tests/data
     scenario: str  # hil_sim built-in scenario name or TOML path
+    side: str = "sim"  # whose recorder: "sim" (hil_sim's) or "aebd" (BusClockServer's)
     duration_s: float | None = None  # None: the scenario's own
 
 
-#: The golden set: the paper's two scenarios plus others as hil_sim provides them.
+SCENARIOS = DATA_DIR / "scenarios"
+
+#: The golden set: the paper's two scenarios, one of them also from aebd's side, and two
+#: more (sensor faults and a slow noisy radar; a cut-in with the driver braking).
 GOLDEN: tuple[Golden, ...] = (
     Golden("paper_partial", "paper_partial"),
     Golden("paper_full", "paper_full"),
+    Golden("paper_full_aebd", "paper_full", side="aebd"),
+    Golden("crc_burst", str(SCENARIOS / "crc_burst.toml")),
+    Golden("cut_in", str(SCENARIOS / "cut_in.toml")),
 )
 
 
@@ -59,10 +68,15 @@ def record(golden: Golden, out_dir: Path) -> Path:
     daemon_bus = open_bus("virtual", channel, {}, AEBD_RECEIVE_IDS)
     path = out_dir / f"{golden.name}.log.gz"
     recorder = open_recorder(path, capacity=1 << 22)
+    aebd_side = golden.side == "aebd"
     try:
-        server = BusClockServer(ControlCycle(AebdConfig(), db), daemon_bus)
+        server = BusClockServer(ControlCycle(AebdConfig(), db), daemon_bus,
+                                recorder=recorder if aebd_side else None)
         run = run_lockstep(Simulation(scenario, db), sim_bus, LockstepOptions(),
-                           after_clock=lambda: _pump(server), recorder=recorder)
+                           after_clock=lambda: _pump(server),
+                           recorder=None if aebd_side else recorder)
+        if aebd_side:
+            server.shutdown()  # the daemon's last words end its own log
     finally:
         recorder.close()
         sim_bus.shutdown()

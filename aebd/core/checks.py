@@ -56,14 +56,14 @@ def fault_reason(inputs: Inputs, now_s: float, last_now_s: float) -> str | None:
         return "fault:non_finite:now_s"
     if now_s < last_now_s:  # False while last_now_s is nan (first cycle)
         return "fault:time_backwards"
-    flags = inputs.fault_flags
-    if not isinstance(flags, int):
-        return "fault:type:fault_flags"
-    if flags & _MASK:
-        for bit, name in _FLAG_NAMES:
-            if flags & bit:
-                return f"fault:{name}"
     try:
+        flags = inputs.fault_flags
+        if not isinstance(flags, int):
+            return "fault:type:fault_flags"
+        if flags & _MASK:
+            for bit, name in _FLAG_NAMES:
+                if flags & bit:
+                    return f"fault:{name}"
         for name, lo, hi in _ALWAYS:
             x = getattr(inputs, name)
             if not lo - _TOL <= x <= hi + _TOL:
@@ -81,6 +81,6 @@ def fault_reason(inputs: Inputs, now_s: float, last_now_s: float) -> str | None:
             t = inputs.lead_sample_time_s
             if not -math.inf < t < math.inf:
                 return _bad("lead_sample_time_s", t)
-    except TypeError:  # a value that is not a number at all (caller bug): a fault, no raise
+    except (TypeError, AttributeError):  # not an Inputs of numbers (caller bug): no raise
         return "fault:type:inputs"
     return None

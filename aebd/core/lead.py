@@ -4,8 +4,13 @@ The lead's absolute acceleration ``a_L = ego_accel + rel_accel`` is recorded onc
 radar sample (keyed by ``lead_sample_time_s``) over a window of ``lead_history_s``. At a
 replan, a least-squares polynomial in time is fitted: second order with at least three
 samples spread over at least two distinct times, first order with two, a constant with one.
-The polynomial is evaluated (in time measured from the plan start) and clamped to
-``[lead_accel_min_mps2, lead_accel_max_mps2]`` by :class:`LeadExtrapolation`.
+The polynomial is evaluated (in time measured from the plan start) and clamped by
+:class:`LeadExtrapolation` to the range of accelerations *observed in the window*, intersected
+with ``[lead_accel_min_mps2, lead_accel_max_mps2]``: a quadratic fitted over 0.2 s and
+extrapolated over 0.5 s is dominated by onset transients (a lead whose deceleration is still
+building up at 10 m/s^3 would be predicted to brake at the parameter clamp); bounded by the
+observations it keeps the second-order shape inside the data's envelope and predicts a ramp in
+progress to hold at its current level. See ``docs/algorithm.md`` (3.2) for the figures.
 """
 
 from __future__ import annotations
@@ -95,6 +100,8 @@ def fit_lead(
     """Least-squares polynomial of the history in ``tau = t - t0_s``, clamped on evaluation.
 
     With no sample at all, the constant ``fallback_accel_mps2`` (the current measurement).
+    With two or more, the evaluation clamp is the observed range intersected with
+    ``[accel_min_mps2, accel_max_mps2]``.
     Times are scaled by the window length for conditioning; a (near-)singular quadratic
     system falls back to the linear fit.
     """
@@ -105,6 +112,12 @@ def fit_lead(
         return LeadExtrapolation(fallback_accel_mps2, 0.0, 0.0, accel_min_mps2, accel_max_mps2)
     if n == 1:
         return LeadExtrapolation(accels[0], 0.0, 0.0, accel_min_mps2, accel_max_mps2)
+    # Bound the extrapolation by what was observed (and by the parameter clamps).
+    lo = max(accel_min_mps2, min(accels))
+    hi = min(accel_max_mps2, max(accels))
+    if hi < lo:  # observations entirely outside the parameter range
+        hi = lo
+    accel_min_mps2, accel_max_mps2 = lo, hi
     span_s = times[-1] - times[0]
     if span_s <= 0.0:
         mean = sum(accels) / n

@@ -89,9 +89,7 @@ class _Tick:
         self.fcw_allowed = True
 
 
-def _eval_ramp(
-    params: ControllerParams, k: _Tick, ramp: Cubic, t0_s: float, now_s: float
-) -> bool:
+def _eval_ramp(params: ControllerParams, k: _Tick, ramp: Cubic, t0_s: float, now_s: float) -> bool:
     """Apply the release cubic; False (and nothing set) once it has run out."""
     alg = params.algorithm
     tau = now_s - t0_s
@@ -224,12 +222,17 @@ def _zones(
             k.state, k.reason = STANDBY, "released"
         return
     k.state = STANDBY
-    k.reason = st.reason if st.state == STANDBY else ("no_lead" if not inputs.lead_valid
-                                                       else "clear")
+    k.reason = (
+        st.reason if st.state == STANDBY else ("no_lead" if not inputs.lead_valid else "clear")
+    )
 
 
 def _override(
-    params: ControllerParams, st: ControllerState, k: _Tick, now_s: float, state: AebState,
+    params: ControllerParams,
+    st: ControllerState,
+    k: _Tick,
+    now_s: float,
+    state: AebState,
     reason: str,
 ) -> None:
     """INHIBITED/FAULT: never start braking; ramp out a braking in progress smoothly."""
@@ -256,8 +259,22 @@ def _internal_fault(
     """A FAULT with zero command, used only if the core itself failed (a bug)."""
     last = now_s if isinstance(now_s, float) and math.isfinite(now_s) else st.last_now_s
     new = ControllerState(
-        FAULT, reason, AebMode.NONE, last, _INF, _NAN, _INF, _NAN, EMPTY_HISTORY, 0.0, 0.0,
-        None, None, _NAN, False, _NAN,
+        FAULT,
+        reason,
+        AebMode.NONE,
+        last,
+        _INF,
+        _NAN,
+        _INF,
+        _NAN,
+        EMPTY_HISTORY,
+        0.0,
+        0.0,
+        None,
+        None,
+        _NAN,
+        False,
+        _NAN,
     )
     del params
     return new, Outputs(0.0, False, AebMode.NONE, FAULT, _INF, False, reason)
@@ -274,8 +291,12 @@ def _step(
             return _internal_fault(params, st, now_s, fault)
         _override(params, st, k, now_s, FAULT, fault)
         ttc_s = _INF
-        ttc_rec = (st.ttc_s, st.ttc_time_s, st.ttc_prev_s, st.ttc_prev_time_s)
-        history = st.lead_history
+        if fault == "fault:time_backwards":  # sample times from the old clock are useless
+            ttc_rec = (_INF, _NAN, _INF, _NAN)
+            history = EMPTY_HISTORY
+        else:
+            ttc_rec = (st.ttc_s, st.ttc_time_s, st.ttc_prev_s, st.ttc_prev_time_s)
+            history = st.lead_history
         k.fcw_allowed = False
     else:
         ttc_s = _ttc_now(params, inputs)
@@ -300,8 +321,7 @@ def _step(
         if inhibit is not None:
             _override(params, st, k, now_s, INHIBITED, inhibit)
         else:
-            _zones(params, st, k, inputs, now_s, ttc_s, _ttc_slope(alg.ttc_max_s, ttc_rec),
-                   history)
+            _zones(params, st, k, inputs, now_s, ttc_s, _ttc_slope(alg.ttc_max_s, ttc_rec), history)
     # Forward collision warning: TTC* below ttc_fcw or braking because of TTC*, held.
     fcw = False
     fcw_since = _NAN

@@ -23,7 +23,6 @@ from aebd.core.lead import LeadExtrapolation
 from aebd.core.params import ControllerParams
 from aebd.core.profiles import Cubic, pressure_profile, ttc_profile
 from aebd.physics.loads import axle_loads_n, drag_force_n, grade_angle_rad
-from aebd.physics.loads import rolling_resistance_force_n as rolling_n
 from aebd.physics.tyre import slip_for_braking_force
 
 
@@ -140,8 +139,10 @@ def required_impulse_nms(
     f1 = m * a1 + drag_force_n(max(v1, 0.0), veh) + grade_force_n
     start = wheel_speeds_at(params, v0, a0, f0, road_grade_pct)
     end = wheel_speeds_at(params, v1, a1, f1, road_grade_pct)
-    inertia_term = 2.0 * veh.wheel_inertia_kgm2 * (
-        (start.front_radps - end.front_radps) + (start.rear_radps - end.rear_radps)
+    inertia_term = (
+        2.0
+        * veh.wheel_inertia_kgm2
+        * ((start.front_radps - end.front_radps) + (start.rear_radps - end.rear_radps))
     )
     torque_term = drive_torque_nm * duration_s - r * int_roll - r * int_force
     return inertia_term + torque_term, start.saturated or end.saturated

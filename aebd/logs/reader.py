@@ -7,7 +7,8 @@ there). Nothing is loaded whole: memory stays flat however long the file.
 
 Skipped, and counted in :attr:`LogReader.skipped` (the first few in :attr:`LogReader.issues`):
 malformed or over-long lines, remote, error and CAN FD frames, payloads over 8 bytes, and
-frames whose timestamp goes backwards.
+frames out of time order (a frame older than the one before it, or a single frame stamped
+ahead of both its neighbours).
 """
 
 from __future__ import annotations
@@ -115,9 +116,12 @@ def _bounded_lines(file: TextIO) -> Iterator[str | None]:
 class LogReader:
     """An iterable of :class:`LogFrame` over one file; iterate once. See the module doc."""
 
-    def __init__(self, path: Path, max_reported: int = 5) -> None:
+    def __init__(self, path: Path, max_reported: int = 5, text: TextIO | None = None) -> None:
+        """``text``: read candump -L lines from this stream instead of opening ``path``
+        (which then only names the source in messages)."""
         self.path = Path(path)
-        self.format = log_format(self.path)
+        self._text = text
+        self.format = ".log" if text is not None else log_format(self.path)
         self.max_reported = max_reported
         self.issues: list[str] = []
         self.skipped = 0
@@ -140,15 +144,40 @@ class LogReader:
         return self._ordered(self._python_can())
 
     def _ordered(self, frames: Iterable[LogFrame]) -> Iterator[LogFrame]:
-        last_t_s = -math.inf
+        """Drop frames out of time order, with one frame of look-ahead so that a single
+        frame stamped far ahead costs that frame, not every frame after it.
+
+        For ``a <= b > c``: ``b`` is dropped if ``c >= a`` and ``b - c > c - a`` (``b`` stands
+        out), else ``c`` is. The frames given out never go backwards."""
+        last_t_s = -math.inf  # the last frame given out
+        held: LogFrame | None = None  # the newest frame, not yet given out
         for frame in frames:
-            if frame.t_s < last_t_s:
-                self.note(frame.line, f"timestamp goes backwards ({frame.t_s:.6f} after "
-                                      f"{last_t_s:.6f}); frame skipped")
+            if held is None:
+                if frame.t_s < last_t_s:
+                    self._backwards(frame, last_t_s)
+                else:
+                    held = frame
                 continue
-            last_t_s = frame.t_s
+            if frame.t_s >= held.t_s:
+                self.frames += 1
+                yield held
+                last_t_s, held = held.t_s, frame
+            elif frame.t_s >= last_t_s and (
+                    held.t_s - frame.t_s > frame.t_s - last_t_s or last_t_s == -math.inf):
+                # ``held`` is further ahead of ``frame`` than ``frame`` is of the frame
+                # before: ``held`` jumped ahead (else ``frame`` went backwards)
+                self.note(held.line, f"timestamp jumps ahead ({held.t_s:.6f}, next frame "
+                                     f"{frame.t_s:.6f}); frame skipped")
+                held = frame
+            else:
+                self._backwards(frame, held.t_s)
+        if held is not None:
             self.frames += 1
-            yield frame
+            yield held
+
+    def _backwards(self, frame: LogFrame, after_s: float) -> None:
+        self.note(frame.line, f"timestamp goes backwards ({frame.t_s:.6f} after "
+                              f"{after_s:.6f}); frame skipped")
 
     def _open_text(self) -> TextIO:
         if self.path.suffix.lower() == ".gz":
@@ -157,7 +186,7 @@ class LogReader:
 
     def _candump(self) -> Iterator[LogFrame]:
         try:
-            file = self._open_text()
+            file = self._text if self._text is not None else self._open_text()
         except OSError as exc:
             raise LogError(f"{self.path}: cannot read: {exc.strerror or exc}") from None
         number = 0

@@ -27,6 +27,9 @@ DEFAULT_CAPACITY = 32768
 
 _IDLE_WAIT_S = 0.005
 _FLUSH_EVERY_S = 1.0
+#: The writer thread gives the GIL away after this many frames, so that the control loop
+#: waking up waits for at most a few frames' formatting, never a whole batch.
+_YIELD_EVERY = 8
 
 _Item = tuple[int, bytes, float, bool]
 
@@ -117,6 +120,7 @@ class Recorder:
     def _drain(self) -> None:
         queue = self._queue
         last_flush_s = time.monotonic()
+        since_yield = 0
         while True:
             if not queue:
                 if self._stop.is_set():
@@ -127,6 +131,10 @@ class Recorder:
                     self._flush()
                 self._stop.wait(_IDLE_WAIT_S)
                 continue
+            since_yield += 1
+            if since_yield >= _YIELD_EVERY:
+                since_yield = 0
+                time.sleep(0)  # releases the GIL: a waiting loop thread runs now
             arbitration_id, data, t_s, is_rx = queue.popleft()
             if self._error is not None:
                 self._dropped_error += 1

@@ -48,6 +48,7 @@ def _peak_x(c: float, e: float) -> float:
     """x = B*kappa at the force peak: ``(1 - E) x + E atan(x) = tan(pi / (2 C))``.
 
     The left side is increasing in x for E <= 1 (derivative ``1 - E x^2 / (1 + x^2) > 0``).
+    It depends on the shape factors only, not on the load.
     """
     target = math.tan(math.pi / (2.0 * c))
     lo, hi = 0.0, 1.0
@@ -91,8 +92,10 @@ def slip_for_braking_force(force_n: float, fz_n: float, tyre: TyreParams) -> tup
     sign = 1.0 if force_n >= 0.0 else -1.0
     f_abs = abs(force_n)
     b, c, d_n, e = _coefficients(fz_n, tyre)
-    k_peak = peak_slip(fz_n, tyre)
-    if f_abs >= braking_force_n(k_peak, fz_n, tyre):
+    k_peak = min(_peak_x(c, e) / b, 1.0) if b > 0.0 else 1.0
+    bx = b * k_peak
+    f_peak = d_n * _sin(c * _atan(bx - e * (bx - _atan(bx))))  # = D unless capped at slip 1
+    if f_abs >= f_peak:
         return sign * k_peak, True
     if f_abs == 0.0:
         return 0.0, False

@@ -85,8 +85,6 @@ class Comparison:
         if self.mismatches_by_signal:
             per = ", ".join(f"{k} {v}" for k, v in sorted(self.mismatches_by_signal.items()))
             lines.append(f"mismatches per signal: {per}")
-        if self.first is not None:
-            lines.append(self.first.describe())
         return lines
 
 
@@ -203,5 +201,17 @@ class Comparator:
         order = [s.name for s in message.signals]
         # The meaningful signals first, CRC and COUNTER (which follow any change) last.
         order.sort(key=lambda n: n in ("CRC", "COUNTER"))
-        diffs = [(n, f"{a[n]:g}", f"{b[n]:g}") for n in order if a.get(n) != b.get(n)]
+        diffs = [(n, _show(message, n, a.get(n)), _show(message, n, b.get(n)))
+                 for n in order if a.get(n) != b.get(n)]
         return diffs or [("payload", logged.hex().upper(), replayed.hex().upper())]
+
+
+def _show(message: Any, signal: str, value: object) -> str:
+    """``1 (RECOVERY)`` for a signal with choices, ``3.14`` otherwise."""
+    text = f"{value:g}" if isinstance(value, int | float) else str(value)
+    try:
+        choices = message.get_signal_by_name(signal).choices or {}
+    except KeyError:
+        return text
+    name = choices.get(value) if isinstance(value, int) else None
+    return f"{text} ({name})" if name is not None else text

@@ -14,6 +14,7 @@ POWERTRAIN/DRIVER_INPUT, which do not fault, works on those neutral values).
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, replace
 
 from aebd.codec import (
@@ -80,6 +81,28 @@ class StateChange:
 
 
 @dataclass(frozen=True, slots=True)
+class FaultChange:
+    """The FAULT_FLAGS changed (one line; the state may or may not change with them)."""
+
+    now_s: float
+    previous: int
+    flags: int
+    detail: str = ""
+
+    def line(self) -> str:
+        text = (f"faults {self.previous:#04x} -> {self.flags:#04x} at t={self.now_s:.6f} s: "
+                f"set {fault_names(self.flags & ~self.previous)}, "
+                f"cleared {fault_names(self.previous & ~self.flags)}")
+        return f"{text} {self.detail}" if self.detail else text
+
+
+CycleEvent = StateChange | FaultChange
+
+#: Events kept for :meth:`ControlCycle.pop_events` if nobody pops them (replay).
+MAX_PENDING_EVENTS = 1024
+
+
+@dataclass(frozen=True, slots=True)
 class CycleCounters:
     cycles: int
     frames_in: int
@@ -114,7 +137,7 @@ class ControlCycle:
         self.last_inputs: Inputs | None = None
         self.fault_flags = 0
         self.overruns = 0
-        self._events: list[StateChange] = []
+        self._events: deque[CycleEvent] = deque(maxlen=MAX_PENDING_EVENTS)
         self._cycles = self._frames_in = self._frames_ok = self._tx = self._core_errors = 0
 
     @property
@@ -184,10 +207,12 @@ class ControlCycle:
                           f"fault:core_error:{type(err).__name__}")
         self._state = state
         prev = self.last_outputs
+        detail = ""
+        if flags & _IMPLAUSIBLE and self._plausibility.reason:
+            detail = f"implausible={self._plausibility.reason}"
+        if prev is not None and flags != self.fault_flags:
+            self._events.append(FaultChange(now_s, self.fault_flags, flags, detail))
         if prev is None or prev.state is not out.state:
-            detail = ""
-            if flags & _IMPLAUSIBLE and self._plausibility.reason:
-                detail = f"implausible={self._plausibility.reason}"
             self._events.append(StateChange(
                 now_s, prev.state if prev is not None else None, out.state, out.ttc_star_s,
                 out.reason, flags, detail,
@@ -236,9 +261,11 @@ class ControlCycle:
         self.last_inputs = None
         self.fault_flags = 0
 
-    def pop_events(self) -> list[StateChange]:
-        """State changes since the last call (oldest first)."""
-        events, self._events = self._events, []
+    def pop_events(self) -> list[CycleEvent]:
+        """State and fault-flag changes since the last call, oldest first (at most the
+        last :data:`MAX_PENDING_EVENTS`)."""
+        events = list(self._events)
+        self._events.clear()
         return events
 
     def counters(self) -> CycleCounters:

@@ -35,6 +35,9 @@ from aebd.runtime.stop import StopFlag
 
 log = logging.getLogger("aebd")
 
+#: With [runtime] gc_freeze, a full collection between two cycles this often (5 min).
+GC_COLLECT_PERIOD_CYCLES = 150_000
+
 EXIT_OK = 0
 EXIT_BUS = 1
 EXIT_USAGE = 2
@@ -200,9 +203,12 @@ def _serve_monotonic(cycle: ControlCycle, bus: Any, echo: EchoFilter, recorder: 
                      stop: StopFlag, reloader: _Reloader, watchdog: WatchdogPolicy | None,
                      notifier: Notifier) -> None:
     last_status = [""]
+    collect_every = GC_COLLECT_PERIOD_CYCLES if cycle.config.runtime.gc_freeze else 0
 
     def on_cycle(cycles: int, overruns: int) -> None:
         reloader()
+        if collect_every and cycles % collect_every == 0:
+            collect_outside_loop()  # between cycles; see rt.freeze_gc
         if watchdog is not None:
             watchdog.update(time.monotonic_ns(), cycles, overruns)
         if notifier.enabled and cycles % 500 == 0:

@@ -106,8 +106,13 @@ class WatchdogPolicy:
         self.withheld = 0
 
     def update(self, now_ns: int, cycles: int, overruns: int) -> None:
-        if self._next_ns is None:
-            self._next_ns = now_ns
+        """Called after every cycle; pings when due and the loop is healthy."""
+        if self._next_ns is None:  # the loop has started: first ping, then judge intervals
+            self._next_ns = now_ns + self.interval_ns
+            self._cycles, self._overruns = cycles, overruns
+            self._notifier.watchdog()
+            self.pings += 1
+            return
         if now_ns < self._next_ns:
             return
         d_cycles = cycles - self._cycles

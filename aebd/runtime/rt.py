@@ -10,7 +10,10 @@ import ctypes
 import ctypes.util
 import gc
 import os
+import resource
 
+#: Smallest RLIMIT_MEMLOCK under which an unprivileged process still locks its memory.
+MIN_MEMLOCK_BYTES = 1 << 30
 MCL_CURRENT = 1
 MCL_FUTURE = 2
 
@@ -28,7 +31,16 @@ def set_fifo_priority(priority: int) -> str | None:
 
 
 def lock_memory() -> str | None:
-    """``mlockall(MCL_CURRENT | MCL_FUTURE)``; a warning text on failure."""
+    """``mlockall(MCL_CURRENT | MCL_FUTURE)``; a warning text on failure.
+
+    With MCL_FUTURE every later allocation must fit under RLIMIT_MEMLOCK, or it fails (a
+    MemoryError in the loop): so an unprivileged process only locks when the limit is
+    unlimited or at least :data:`MIN_MEMLOCK_BYTES` (systemd: ``LimitMEMLOCK=infinity``).
+    """
+    soft, _hard = resource.getrlimit(resource.RLIMIT_MEMLOCK)
+    if os.geteuid() != 0 and soft != resource.RLIM_INFINITY and soft < MIN_MEMLOCK_BYTES:
+        return (f"not locking memory: RLIMIT_MEMLOCK is {soft // 1024} KiB "
+                f"(set LimitMEMLOCK=infinity)")
     try:
         libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
         rc = libc.mlockall(MCL_CURRENT | MCL_FUTURE)
@@ -52,6 +64,7 @@ def freeze_gc() -> None:
 
 
 def collect_outside_loop() -> None:
+    """A full collection between cycles (reload, and every few minutes when frozen)."""
     gc.collect()
     gc.freeze()
 

@@ -3,7 +3,8 @@
 Before the controller's first brake request (``BRAKE_REQ_ACTIVE`` 1) a PI speed controller with
 feed-forward of the resistances holds ``set_speed_mps``: drive torque at the wheels
 ``T = r (D_a(v*) + F_rr(v*) + m g sin(theta) + m (kp e + ki int(e)))``, clamped to
-``[0, max_drive_torque_nm]``; ``ACCEL_PEDAL = 100 T / max``. After the first request, the driver
+``[0, T_lim(v)]`` with ``T_lim = min(max_drive_torque_nm, max_power_w r / v)``;
+``ACCEL_PEDAL = 100 T / T_lim``. After the first request, the driver
 lifts off ``release_delay_s`` later (or keeps pushing, ``keep_pushing``). Scripted events
 override: accelerator (time, %), brake pedal (time, MPa; > 0 means pressed), AEB switch
 (time, on).
@@ -23,7 +24,8 @@ class DriverParams:
     set_speed_mps: float
     kp_per_s: float = 0.8
     ki_per_s2: float = 0.2
-    max_drive_torque_nm: float = 4000.0
+    max_drive_torque_nm: float = 4000.0  # at the wheels, low gear
+    max_power_w: float = 150000.0  # at the wheels: the torque limit is min(T_max, P r / v)
     release_delay_s: float = 0.0
     keep_pushing: bool = False
     accel_events: tuple[tuple[float, float], ...] = ()  # (t_s, pedal_pct)
@@ -34,6 +36,8 @@ class DriverParams:
     def __post_init__(self) -> None:
         if not self.max_drive_torque_nm > 0.0:
             raise ValueError(f"max_drive_torque_nm = {self.max_drive_torque_nm!r}: must be > 0")
+        if not self.max_power_w > 0.0:
+            raise ValueError(f"max_power_w = {self.max_power_w!r}: must be > 0")
         if not self.release_delay_s >= 0.0:
             raise ValueError(f"release_delay_s = {self.release_delay_s!r}: must be >= 0")
         for name in ("accel_events", "brake_events", "aeb_switch_events"):
@@ -71,11 +75,18 @@ def _latest(events: tuple[tuple[float, float], ...], t_s: float) -> float | None
     return value
 
 
-def initial_state(params: DriverParams, vehicle: VehicleParams, grade_pct: float = 0.0) -> DriverState:
+def torque_limit_nm(speed_mps: float, params: DriverParams, vehicle: VehicleParams) -> float:
+    """Full-throttle torque at the wheels at this speed (torque, then power limited)."""
+    power_limited = params.max_power_w * vehicle.rolling_radius_m / max(speed_mps, 1.0)
+    return min(params.max_drive_torque_nm, power_limited)
+
+
+def initial_state(params: DriverParams, vehicle: VehicleParams,
+                  grade_pct: float = 0.0) -> DriverState:
+    limit = torque_limit_nm(params.set_speed_mps, params, vehicle)
     torque = _feedforward_nm(params.set_speed_mps, vehicle, grade_pct)
-    torque = min(max(torque, 0.0), params.max_drive_torque_nm)
-    return DriverState(drive_torque_nm=torque,
-                       accel_pedal_pct=100.0 * torque / params.max_drive_torque_nm,
+    torque = min(max(torque, 0.0), limit)
+    return DriverState(drive_torque_nm=torque, accel_pedal_pct=100.0 * torque / limit,
                        aeb_switch_on=params.aeb_switch_initial)
 
 
@@ -95,9 +106,10 @@ def step(state: DriverState, inputs: DriverInputs, dt_s: float, params: DriverPa
     integral = state.integral_m
     released = (not params.keep_pushing) and t >= first + params.release_delay_s
     scripted = _latest(params.accel_events, t)
+    limit = torque_limit_nm(inputs.speed_mps, params, vehicle)
     if scripted is not None:
         pedal = min(max(scripted, 0.0), 100.0)
-        torque = params.max_drive_torque_nm * pedal / 100.0
+        torque = limit * pedal / 100.0
     elif released:
         torque, pedal = 0.0, 0.0
     else:
@@ -105,10 +117,10 @@ def step(state: DriverState, inputs: DriverInputs, dt_s: float, params: DriverPa
         ff = _feedforward_nm(params.set_speed_mps, vehicle, inputs.road_grade_pct)
         gain = vehicle.mass_kg * vehicle.rolling_radius_m
         raw = ff + gain * (params.kp_per_s * err + params.ki_per_s2 * (integral + err * dt_s))
-        torque = min(max(raw, 0.0), params.max_drive_torque_nm)
+        torque = min(max(raw, 0.0), limit)
         if torque == raw:  # anti-windup: integrate only while not saturated
             integral += err * dt_s
-        pedal = 100.0 * torque / params.max_drive_torque_nm
+        pedal = 100.0 * torque / limit
     brake = _latest(params.brake_events, t)
     brake_mpa = max(brake, 0.0) if brake is not None else 0.0
     switch = _latest(tuple((te, float(on)) for te, on in params.aeb_switch_events), t)

@@ -83,7 +83,9 @@ def drive_split(drive_torque_nm: float, driven_axle: DrivenAxle) -> tuple[float,
     return 0.5 * drive_torque_nm, 0.5 * drive_torque_nm
 
 
-def step(state: VehicleState, inputs: VehicleInputs, dt_s: float, params: PlantParams) -> VehicleState:
+def step(
+    state: VehicleState, inputs: VehicleInputs, dt_s: float, params: PlantParams
+) -> VehicleState:
     """Advance the vehicle by ``dt_s`` with constant inputs."""
     veh = params.vehicle
     tyre = params.tyre
@@ -120,11 +122,10 @@ def step(state: VehicleState, inputs: VehicleInputs, dt_s: float, params: PlantP
         fx_r = -2.0 * fb_r
         accel = (fx_f + fx_r - drag_force_n(v, veh) - grade_force_n) / mass
         v_new = v + h * accel
-        if v_new < params.standstill_speed_mps and accel < 0.0:
-            if 4.0 * brake_wheel_nm >= drive_total or v_new < 0.0:
-                v_new = max(v_new, 0.0) if 4.0 * brake_wheel_nm < drive_total else 0.0
-                if v_new == 0.0:
-                    wf = wr = 0.0
+        braked = 4.0 * brake_wheel_nm >= drive_total
+        if v_new < 0.0 or (braked and accel < 0.0 and v_new < params.standstill_speed_mps):
+            v_new = 0.0  # never reverses; snaps to rest when the brakes hold it
+            wf = wr = 0.0
         x += 0.5 * (v + v_new) * h
         v = v_new
     return VehicleState(x, v, accel, wf, wr, fx_f, fx_r)

@@ -65,7 +65,7 @@ class FaultInjector:
             elif f.kind == "jump_counter":
                 counter = (self._enc.next_counter(type(msg)) + 1) % 15
             elif f.kind == "value" and f.field is not None and f.value is not None:
-                msg = dataclasses.replace(msg, **{f.field: f.value})
+                msg = dataclasses.replace(msg, **{f.field: f.value})  # type: ignore[arg-type]
         if not hit:
             return self._enc.encode(msg)
         self.injected += 1

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from aebd.core import ControllerParams, Inputs, Outputs, initial_state, step
 from aebd.physics import drag_force_n
@@ -34,6 +34,7 @@ class Trace:
     ego_speed_mps: list[float]
     lead_speed_mps: list[float]
     gap_m: list[float]
+    ego_accel_mps2: list[float]
 
 
 def run(
@@ -43,7 +44,9 @@ def run(
     phases: tuple[LeadPhase, ...],
     duration_s: float,
     on_tick: Callable[[int, Outputs], None] | None = None,
+    quantize: bool = False,
 ) -> Trace:
+    """Run open loop; ``quantize`` rounds the sensor values to the ICD resolutions."""
     veh = params.vehicle
     alg = params.algorithm
     dt = alg.control_period_s
@@ -54,8 +57,8 @@ def run(
     p_act = 0.0
     p_cmd = 0.0
     state = initial_state(params)
-    trace = Trace([], [], [], [], [])
-    n = int(round(duration_s / dt))
+    trace = Trace([], [], [], [], [], [])
+    n = round(duration_s / dt)
     for k in range(n):
         t = k * dt
         a_l = 0.0
@@ -83,6 +86,8 @@ def run(
             brake_pedal=False,
             aeb_switch_on=True,
         )
+        if quantize:
+            inputs = _quantized(inputs)
         state, out = step(params, state, inputs, t)
         if on_tick is not None:
             on_tick(k, out)
@@ -91,6 +96,7 @@ def run(
         trace.ego_speed_mps.append(v_e)
         trace.lead_speed_mps.append(v_l)
         trace.gap_m.append(gap)
+        trace.ego_accel_mps2.append(a_e)
         # Plant: the command of this cycle acts from the next one (bus delay), lagged.
         tau_h = alg.hydraulic_time_constant_s
         p_act += (p_cmd - p_act) * (1.0 - math.exp(-dt / tau_h)) if tau_h > 0 else p_cmd - p_act
@@ -101,11 +107,30 @@ def run(
     return trace
 
 
+def _q(x: float, res: float) -> float:
+    return round(x / res) * res
+
+
+def _quantized(i: Inputs) -> Inputs:
+    """The ICD resolutions: gap 0.02 m, speeds 0.01 m/s, accelerations 0.01 m/s^2."""
+    return replace(
+        i,
+        gap_m=_q(i.gap_m, 0.02),
+        rel_speed_mps=_q(i.rel_speed_mps, 0.01),
+        rel_accel_mps2=_q(i.rel_accel_mps2, 0.01),
+        ego_speed_mps=_q(i.ego_speed_mps, 0.01),
+        ego_accel_mps2=_q(i.ego_accel_mps2, 0.01),
+        brake_pressure_mpa=_q(i.brake_pressure_mpa, 0.01),
+    )
+
+
 PARTIAL = (
     LeadPhase(1.0, 2.55, 90.0 * KMH),
     LeadPhase(5.5, 2.25, 80.0 * KMH),
 )
-FULL = (LeadPhase(0.3, 8.0, 50.0 * KMH),)
+#: "Sudden braking": the lead's brakes build up in two stages, 2 m/s^2 for 0.1 s then
+#: 8 m/s^2 (a pure 8 m/s^2 step is recovered by partial braking alone, see docs).
+FULL = (LeadPhase(0.3, 2.0, 50.0 * KMH), LeadPhase(0.4, 8.0, 50.0 * KMH))
 
 
 def segments(trace: Trace) -> list[tuple[float, str]]:

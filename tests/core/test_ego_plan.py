@@ -35,7 +35,9 @@ def _profile(gap: float, v: float, a: float, slope: float) -> Cubic:
 
 
 @pytest.mark.parametrize(("gap", "v", "a", "slope"), CASES)
-def test_planned_motion_reproduces_ttc_profile(gap: float, v: float, a: float, slope: float) -> None:
+def test_planned_motion_reproduces_ttc_profile(
+    gap: float, v: float, a: float, slope: float
+) -> None:
     ttc = _profile(gap, v, a, slope)
     plan = plan_ego(ttc, gap, v, 25.0, NO_LEAD_ACCEL, 50)
     # The ODE's initial acceleration equals the measured one (TTC*(t0) is a root).
@@ -54,8 +56,9 @@ def test_rk4_matches_rk45(gap: float, v: float, a: float, slope: float) -> None:
     def rhs(t: float, y: np.ndarray) -> list[float]:
         return [y[1], gap_accel_mps2(y[0], y[1], ttc.value(t))]
 
-    ref = solve_ivp(rhs, (0.0, T), [gap, v], method="RK45", rtol=1e-10, atol=1e-12,
-                    t_eval=list(plan.tau_s))
+    ref = solve_ivp(
+        rhs, (0.0, T), [gap, v], method="RK45", rtol=1e-10, atol=1e-12, t_eval=list(plan.tau_s)
+    )
     assert ref.success
     for i, s in enumerate(plan.gap_m):
         assert s == pytest.approx(ref.y[0][i], rel=1e-6)
@@ -88,9 +91,11 @@ def test_ego_motion_from_lead_and_gap() -> None:
     ttc = _profile(30.0, -8.0, -1.0, -1.0)
     plan = plan_ego(ttc, 30.0, -8.0, 22.0, lead, 50)
     for i in range(len(plan.tau_s)):
-        assert plan.ego_speed_mps[i] == pytest.approx(plan.lead_speed_mps[i] - plan.rel_speed_mps[i])
+        expected_v = plan.lead_speed_mps[i] - plan.rel_speed_mps[i]
+        assert plan.ego_speed_mps[i] == pytest.approx(expected_v)
         assert plan.ego_accel_mps2[i] == pytest.approx(
-            plan.lead_accel_mps2[i] - plan.rel_accel_mps2[i])
+            plan.lead_accel_mps2[i] - plan.rel_accel_mps2[i]
+        )
         assert plan.lead_speed_mps[i] == pytest.approx(22.0 - 3.0 * plan.tau_s[i], rel=1e-12)
 
 
@@ -116,10 +121,24 @@ def _history(times: list[float], accels: list[float], window: float = 0.2):  # t
 def test_fit_recovers_a_quadratic_exactly() -> None:
     times = [0.002 * k for k in range(100)]
     t0 = times[-1]
-    accels = [-1.0 + 3.0 * (t - t0) - 20.0 * (t - t0) ** 2 for t in times]
+    accels = [-1.0 - 3.0 * (t - t0) - 20.0 * (t - t0) ** 2 for t in times]
     fit = fit_lead(_history(times, accels), t0, -12.0, 5.0, 0.0)
-    assert (fit.b0, fit.b1, fit.b2) == pytest.approx((-1.0, 3.0, -20.0), rel=1e-6, abs=1e-8)
-    assert fit.accel_mps2(0.1) == pytest.approx(-1.0 + 0.3 - 0.2)
+    assert (fit.b0, fit.b1, fit.b2) == pytest.approx((-1.0, -3.0, -20.0), rel=1e-6, abs=1e-8)
+    # Inside the observed range [-1.19, -0.8875] the second-order shape is kept ...
+    assert fit.accel_mps2(0.03) == pytest.approx(-1.0 - 0.09 - 0.018)
+    # ... beyond it the prediction is bounded by the observations.
+    assert fit.accel_mps2(0.5) == pytest.approx(min(accels))
+
+
+def test_fit_of_a_ramp_in_progress_holds_its_current_level() -> None:
+    """A lead whose deceleration builds up at 10 m/s^3 is not predicted to keep building."""
+    times = [0.002 * k for k in range(100)]
+    accels = [-10.0 * t for t in times]  # -1.98 m/s^2 at the last sample
+    fit = fit_lead(_history(times, accels), times[-1], -12.0, 5.0, 0.0)
+    assert fit.accel_mps2(0.0) == pytest.approx(accels[-1], abs=1e-9)
+    assert fit.accel_mps2(0.5) == pytest.approx(accels[-1], abs=1e-9)
+    unbounded = LeadExtrapolation(fit.b0, fit.b1, fit.b2, -12.0, 5.0)
+    assert unbounded.accel_mps2(0.5) == pytest.approx(-6.98, abs=1e-6)  # the paper's literal
 
 
 def test_fit_lower_orders_with_few_samples() -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import pytest
@@ -75,7 +76,7 @@ def test_release_profile_conditions(p0: float, dur: float) -> None:
     assert c.slope(dur) == pytest.approx(0.0, abs=1e-9 * (1 + p0) / dur)
     # monotonic non-increasing in between
     values = [c.value(dur * k / 50) for k in range(51)]
-    assert all(b <= a + 1e-12 for a, b in zip(values, values[1:], strict=False))
+    assert all(b <= a + 1e-12 for a, b in itertools.pairwise(values))
 
 
 def test_extrapolate() -> None:

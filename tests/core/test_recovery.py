@@ -84,8 +84,9 @@ def test_consistent_sign_reproduces_the_planned_wheel_speed(drive_nm: float, gra
 
 def test_plan_meets_the_impulse_condition() -> None:
     t0 = 7.0
-    plan = plan_recovery(PARAMS, t0, ttc_star(GAP, REL_V, REL_A), -1.5, GAP, REL_V, EGO_V, LEAD,
-                         0.0, 0.0, 0.4)
+    plan = plan_recovery(
+        PARAMS, t0, ttc_star(GAP, REL_V, REL_A), -1.5, GAP, REL_V, EGO_V, LEAD, 0.0, 0.0, 0.4
+    )
     g = PARAMS.vehicle.brake_gain_nm_per_mpa
     assert plan.t0_s == t0
     assert not plan.pressure_clamped
@@ -104,8 +105,10 @@ def test_impulse_magnitude_is_plausible() -> None:
     impulse, _ = required_impulse_nms(params, ego, 0.0, 0.0)
     dv = ego.ego_speed_mps[-1] - ego.ego_speed_mps[0]
     mean_speed = sum(ego.ego_speed_mps) / len(ego.ego_speed_mps)
-    approx = -veh.rolling_radius_m * (veh.mass_kg * dv + 0.5 * (
-        drag_force_n(mean_speed, veh) + rolling_resistance_force_n(mean_speed, veh)))
+    approx = -veh.rolling_radius_m * (
+        veh.mass_kg * dv
+        + 0.5 * (drag_force_n(mean_speed, veh) + rolling_resistance_force_n(mean_speed, veh))
+    )
     assert impulse == pytest.approx(approx, rel=0.05)
 
 
@@ -163,10 +166,13 @@ def test_impulse_equals_its_definition_with_the_physics_functions(grade: float) 
     impulse, _ = required_impulse_nms(veh_params, ego, drive, grade)
     r = veh.rolling_radius_m
     taus = list(ego.tau_s)
-    forces = [_total_force(veh_params, v, a, grade)
-              for v, a in zip(ego.ego_speed_mps, ego.ego_accel_mps2, strict=True)]
+    forces = [
+        _total_force(veh_params, v, a, grade)
+        for v, a in zip(ego.ego_speed_mps, ego.ego_accel_mps2, strict=True)
+    ]
     rolls = [rolling_resistance_force_n(v, veh, grade) for v in ego.ego_speed_mps]
     inertia = _wheel_momentum(veh_params, ego, 0, grade) - _wheel_momentum(
-        veh_params, ego, len(taus) - 1, grade)
+        veh_params, ego, len(taus) - 1, grade
+    )
     expected = inertia + drive * taus[-1] - r * simpson(rolls, x=taus) - r * simpson(forces, x=taus)
     assert impulse == pytest.approx(expected, rel=1e-6)

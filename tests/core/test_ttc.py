@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import pytest
@@ -69,7 +70,7 @@ def test_continuous_at_zero_accel(a: float) -> None:
 def test_no_jump_across_zero_accel() -> None:
     s0, v = 30.0, -3.0
     values = [ttc_star(s0, v, k * 1e-7) for k in range(-50, 51)]
-    steps = [abs(b - a) for a, b in zip(values, values[1:], strict=False)]
+    steps = [abs(b - a) for a, b in itertools.pairwise(values)]
     # Smooth: consecutive differences are all of the same small size (derivative ~ s0^2/v^3).
     assert max(steps) < 1e-5
     assert max(steps) < 1.5 * min(steps)

@@ -88,7 +88,8 @@ def test_bad_lines_are_reported_and_skipped(capsys: pytest.CaptureFixture[str],
                                             synth_log: Path, tmp_path: Path) -> None:
     lines = synth_log.read_text().splitlines(keepends=True)
     lines.insert(100, "garbage line\n")
-    lines.insert(200, "(0.1) can0 3A0#0011223344556677\n")  # unknown id, in time order
+    stamp = lines[199].split()[0]
+    lines.insert(200, f"{stamp} can0 3A0#0011223344556677\n")  # unknown id, in time order
     path = tmp_path / "dirty.log"
     path.write_text("".join(lines))
     code, out, _ = _run(capsys, str(path), "--compare")

@@ -4,6 +4,8 @@ unusable files refused in one line, memory flat on long logs."""
 from __future__ import annotations
 
 import gzip
+import subprocess
+import sys
 import tracemalloc
 from pathlib import Path
 
@@ -60,7 +62,7 @@ def test_bad_lines_are_reported_with_line_numbers_and_skipped(tmp_path: Path) ->
         "this is not a frame",
         "",
         "(1.002000) can0 130#00112233",
-        "(1.001000) can0 140#0011223344556677",  # goes backwards
+        "(1.001500) can0 140#0011223344556677",  # goes backwards
         "(1.004000) can0 120#00112",  # truncated
         "\x00\x01\xff binary junk",
         "(1.006000) can0 7F0#0100000000000000 R",
@@ -77,6 +79,18 @@ def test_bad_lines_are_reported_with_line_numbers_and_skipped(tmp_path: Path) ->
     assert reader.issues[2].startswith(f"{path}:6: truncated payload")
     assert len(reader.issues) == 3  # the rest only counted
     assert sum(reader.skipped_by_reason.values()) == 4
+
+
+def test_one_frame_stamped_ahead_costs_only_that_frame(tmp_path: Path) -> None:
+    path = tmp_path / "ahead.log"
+    stamps = [1.000, 1.002, 9.999, 1.004, 1.006, 1.001, 1.008]
+    path.write_text("".join(f"({t:.6f}) can0 120#00\n" for t in stamps))
+    reader = open_log(path)
+    assert [f.line for f in reader] == [1, 2, 4, 5, 7]
+    assert reader.issues == [
+        f"{path}:3: timestamp jumps ahead (9.999000, next frame 1.004000); frame skipped",
+        f"{path}:6: timestamp goes backwards (1.001000 after 1.006000); frame skipped",
+    ]
 
 
 def test_overlong_line_is_skipped_without_reading_it_whole(tmp_path: Path) -> None:
@@ -155,10 +169,10 @@ def _lines(start: int, n: int) -> list[str]:
 
 @pytest.mark.slow
 def test_memory_stays_flat_on_a_long_log(tmp_path: Path) -> None:
-    """300 000 lines (~12 MB): the reader's peak memory must not grow with the file."""
+    """150 000 lines (5.7 MB) under tracemalloc: the reader's peak stays far below the file."""
     path = tmp_path / "long.log"
     with path.open("w") as f:
-        for chunk in range(10):
+        for chunk in range(5):
             f.writelines(_lines(chunk * 30000, 30000))
     tracemalloc.start()
     try:
@@ -169,6 +183,45 @@ def test_memory_stays_flat_on_a_long_log(tmp_path: Path) -> None:
         _, peak_b = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
-    assert count == 300000 and reader.skipped == 0
-    assert path.stat().st_size > 10_000_000
-    assert peak_b < 2_000_000, f"peak {peak_b} B while reading a {path.stat().st_size} B log"
+    assert count == 150000 and reader.skipped == 0
+    assert path.stat().st_size > 5_500_000
+    assert peak_b < 500_000, f"peak {peak_b} B while reading a {path.stat().st_size} B log"
+
+
+_STREAM_CHILD = """
+import io, resource, sys
+from pathlib import Path
+from aebd.logs.reader import LogReader
+
+class Lines(io.TextIOBase):
+    # candump -L text made on the fly: a long log without a file
+    def __init__(self, n):
+        self.n, self.k = n, 0
+    def readline(self, size=-1):
+        if self.k >= self.n:
+            return ""
+        self.k += 1
+        return f"({self.k * 0.0004:.6f}) can0 120#C3106419{self.k % 65536:04X}0000\\n"
+
+n = int(sys.argv[1])
+reader = LogReader(Path("<generated>"), text=Lines(n))
+frames = sum(1 for _ in reader)
+assert frames == n, (frames, reader.issues)
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+"""
+
+
+def _child_rss_kb(lines: int) -> int:
+    proc = subprocess.run([sys.executable, "-c", _STREAM_CHILD, str(lines)],
+                          capture_output=True, text=True, check=False, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    return int(proc.stdout.strip())
+
+
+@pytest.mark.slow
+def test_memory_does_not_grow_with_stream_length() -> None:
+    """A generated stream of 1 000 000 lines (~44 MB of text, as a stand-in for a 2 GB log)
+    needs no more memory than one of 10 000 lines: nothing is kept per line."""
+    short_kb = _child_rss_kb(10_000)
+    long_kb = _child_rss_kb(1_000_000)
+    assert long_kb - short_kb < 8 * 1024, f"{short_kb} kB for 10k lines, {long_kb} kB for 1M"

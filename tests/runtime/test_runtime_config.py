@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
-from dataclasses import fields
+from dataclasses import fields, replace
 from pathlib import Path
 
 import pytest
@@ -34,7 +34,8 @@ def test_shipped_config_is_valid_lists_every_key_and_equals_the_defaults() -> No
     cfg = load_config(ETC)
     assert cfg.controller == AebdConfig().controller
     assert cfg.plausibility == PlausibilityParams()
-    assert cfg.runtime == AebdConfig().runtime
+    # the installed file differs from the built-in defaults on purpose in two keys only
+    assert cfg.runtime == replace(AebdConfig().runtime, mlock=True, gc_freeze=True)
     assert (cfg.bus.interface, cfg.bus.channel) == ("socketcan", "can0")
     import tomllib
 

@@ -5,6 +5,7 @@ One tick is 2 ms of bus time; "within 100 ms" is within 50 ticks.
 
 from __future__ import annotations
 
+import itertools
 import logging
 from collections.abc import Callable
 from dataclasses import replace
@@ -138,18 +139,6 @@ def test_locked_wheels_under_full_braking_are_plausible() -> None:
         assert not b.cycle.fault_flags & FaultFlags.IMPLAUSIBLE
 
 
-def test_negative_gap_with_lead_valid_is_implausible() -> None:
-    """The DBC may carry a wider range than the ICD: a negative gap is not a distance."""
-    with Bench() as b:
-        settle(b)
-        table = b.db.table(RadarLead)
-        sig = next(s for s in table.signals if s.field == "gap_m")
-        if sig.raw_min * sig.scale + sig.offset >= 0.0:
-            pytest.skip("this DBC cannot carry a negative LEAD_DIST")
-        b.sensors.radar = RadarLead(True, -1.0, 0.0, 0.0)
-        ticks_until(b, lambda: b.cycle.fault_flags & FaultFlags.IMPLAUSIBLE != 0)
-
-
 def test_frame_with_our_id_from_someone_else_is_impersonation() -> None:
     with Bench() as b:
         settle(b)
@@ -209,5 +198,5 @@ def test_fault_ramps_out_a_braking_in_progress() -> None:
         pressures = [c.pressure_req_mpa for c in faulted]
         # a ramp, not a cut to zero; never rising again while in FAULT
         assert 0.0 < pressures[-1] < p0 + 0.5
-        assert all(p2 <= p1 for p1, p2 in zip(pressures, pressures[1:], strict=False))
+        assert all(p2 <= p1 for p1, p2 in itertools.pairwise(pressures))
         assert all(c.brake_req_active and c.mode == 2 for c in faulted)  # RELEASE

@@ -66,7 +66,8 @@ def test_friction_scales_the_peak() -> None:
     wet = TyreParams(road_friction=0.5)
     fz = 4500.0
     assert braking_force_n(peak_slip(fz, wet), fz, wet) == pytest.approx(
-        0.5 * braking_force_n(peak_slip(fz, TYRE), fz, TYRE), rel=1e-9)
+        0.5 * braking_force_n(peak_slip(fz, TYRE), fz, TYRE), rel=1e-9
+    )
 
 
 def test_loads() -> None:

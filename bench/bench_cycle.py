@@ -1,0 +1,141 @@
+"""Compute time of one control cycle, decode of the inputs and encode of the outputs included.
+
+A cycle here is what the daemon does between receiving and sending at 500 Hz: feed the
+tick's sensor frames (RADAR_LEAD, WHEEL_SPEEDS, EGO_MOTION every tick; POWERTRAIN every 5th,
+DRIVER_INPUT every 10th) to ``ControlCycle.on_frame`` (CRC, counter, decode, bookkeeping),
+then ``ControlCycle.run`` (inputs, plausibility, ``core.step``, encode AEB_BRAKE_CMD and
+every 10th tick AEB_STATUS). No bus I/O. The scenario closes on a braking lead so that the
+braking states (recovery planning) are measured too, then releases, repeatedly.
+
+    .venv/bin/python bench/bench_cycle.py [--cycles N] [--fifo PRIO]
+
+Target: p99.9 <= 200 us.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import statistics
+import time
+import uuid
+
+import can
+
+from aebd.codec import (
+    AebDatabase,
+    CanFrame,
+    DriverInput,
+    EgoMotion,
+    Encoder,
+    Powertrain,
+    RadarLead,
+    SimClock,
+    WheelSpeeds,
+    load_database,
+)
+from aebd.config import AebdConfig
+from aebd.runtime.bus import AEBD_RECEIVE_IDS, open_bus
+from aebd.runtime.cycle import ControlCycle
+from aebd.runtime.lockstep import BusClockServer
+from aebd.runtime.rt import set_fifo_priority
+
+R_M = 0.353
+
+
+def _frames(enc: Encoder, k: int) -> list[CanFrame]:
+    """A lead braking in front of us every 2000 ticks (4 s): gap shrinking, then opening."""
+    phase = k % 2000
+    rel_mps = -12.0 if phase < 1000 else 6.0
+    gap_m = 60.0 + rel_mps * 0.002 * (phase if phase < 1000 else phase - 1000) - (
+        0.0 if phase < 1000 else 24.0)
+    v = 20.0
+    out = [
+        enc.encode(RadarLead(True, max(gap_m, 1.0), rel_mps, 0.0)),
+        enc.encode(WheelSpeeds(*(v / R_M,) * 4)),
+        enc.encode(EgoMotion(v, -1.0, 1.0, 0.0)),
+    ]
+    if k % 5 == 0:
+        out.append(enc.encode(Powertrain(50.0, 5.0)))
+    if k % 10 == 0:
+        out.append(enc.encode(DriverInput(False, True)))
+    return out
+
+
+def percentile(sorted_ns: list[int], q: float) -> float:
+    i = min(len(sorted_ns) - 1, max(0, round(q * (len(sorted_ns) - 1))))
+    return sorted_ns[i] / 1000.0
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cycles", type=int, default=50_000)
+    ap.add_argument("--fifo", type=int, default=0, metavar="PRIO",
+                    help="run under SCHED_FIFO at PRIO (needs privileges; 0: no)")
+    args = ap.parse_args(argv)
+    if args.fifo:
+        warning = set_fifo_priority(args.fifo)
+        print(warning or f"SCHED_FIFO priority {args.fifo}")
+    db = load_database()
+    cycle = ControlCycle(AebdConfig(), db)
+    enc = Encoder(db)
+    script = [_frames(enc, k) for k in range(args.cycles)]
+    clock = time.perf_counter_ns
+    times: list[int] = []
+    states: set[str] = set()
+    gc.collect()
+    for k, frames in enumerate(script):
+        now_s = k * 0.002
+        t0 = clock()
+        for f in frames:
+            cycle.on_frame(f.arbitration_id, f.data, now_s)
+        cycle.run(now_s, k % 10 == 0)
+        t1 = clock()
+        times.append(t1 - t0)
+        out = cycle.last_outputs
+        if out is not None:
+            states.add(out.state.name)
+        cycle.pop_events()
+    times.sort()
+    print(f"bench_cycle: {len(times)} cycles (decode + step + encode), states seen: "
+          f"{', '.join(sorted(states))}")
+    _print(times, "(target p99.9 <= 200 us)")
+    poll = _lockstep_poll_times(db, script)
+    print("bench_cycle: the daemon's share of an in-process lockstep tick: "
+          "BusClockServer.poll on a python-can virtual bus (recv + cycle + send)")
+    _print(poll, "(aim ~50 us)")
+    return 0
+
+
+def _print(times: list[int], target: str) -> None:
+    print(f"  p50 {percentile(times, 0.5):7.1f} us   p99 {percentile(times, 0.99):7.1f} us   "
+          f"p99.9 {percentile(times, 0.999):7.1f} us   max {times[-1] / 1000:7.1f} us   "
+          f"mean {statistics.fmean(times) / 1000:6.1f} us   {target}")
+
+
+def _lockstep_poll_times(db: AebDatabase, script: list[list[CanFrame]]) -> list[int]:
+    channel = f"bench-cycle-{uuid.uuid4().hex}"
+    sim = can.Bus(interface="virtual", channel=channel)
+    daemon_bus = open_bus("virtual", channel, {}, AEBD_RECEIVE_IDS)
+    server = BusClockServer(ControlCycle(AebdConfig(), db), daemon_bus)
+    enc = Encoder(db)
+    clock = time.perf_counter_ns
+    times: list[int] = []
+    gc.collect()
+    for k, frames in enumerate(script):
+        for f in [*frames, enc.encode(SimClock(k, 2000))]:
+            sim.send(can.Message(arbitration_id=f.arbitration_id, data=f.data,
+                                 is_extended_id=False))
+        t0 = clock()
+        server.poll(0.0)
+        times.append(clock() - t0)
+        while sim.recv(0.0) is not None:
+            pass
+    sim.shutdown()
+    daemon_bus.shutdown()
+    times.sort()
+    return times
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,37 @@
+"""``hil_sim`` command line: one module per subcommand, each with ``add_subparser``.
+
+Exit codes: 0 the run completed and its expectations were met; 1 the run failed (bus could
+not be opened, the controller stopped answering, the daemon did not exit cleanly); 2 usage
+or scenario error (one line naming the key and the reason); 3 expectations not met.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from hil_sim.cli import closed_loop_cmd, list_cmd, run_cmd, sweep_cmd
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="hil_sim", description="Hardware-in-the-loop simulator for aebd (talks CAN only).")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for module in (run_cmd, closed_loop_cmd, sweep_cmd, list_cmd):
+        module.add_subparser(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help(sys.stderr)
+        return 2
+    try:
+        code: int = args.func(args)
+    except KeyboardInterrupt:
+        print("hil_sim: interrupted", file=sys.stderr)
+        return 1
+    return code

@@ -1,0 +1,66 @@
+"""``hil_sim closed-loop``: spawn aebd on a fresh bus, run one scenario, report, stop aebd."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from hil_sim.cli.common import (
+    EXIT_FAIL,
+    EXIT_USAGE,
+    add_timing_arguments,
+    err,
+    expectations_code,
+    print_outputs,
+)
+from hil_sim.closed_loop import ClosedLoopError, read_aebd_config, run_closed_loop
+from hil_sim.lockstep import LockstepOptions
+from hil_sim.report import summary_line
+from hil_sim.scenario import ScenarioError, load_scenario
+
+
+def add_subparser(sub: Any) -> None:
+    p: argparse.ArgumentParser = sub.add_parser(
+        "closed-loop", help="spawn 'aebd run --clock bus' and run one scenario against it",
+        description="Spawn aebd (python -m aebd run --clock bus) on socketcan vcan0 where it "
+        "works, else on udp_multicast on this host (hop_limit=0, a fresh group), run the "
+        "scenario in lockstep, write the report and figure, stop aebd with SIGTERM.")
+    p.add_argument("--scenario", required=True, metavar="NAME_OR_FILE")
+    p.add_argument("--aebd-config", type=Path, metavar="FILE",
+                   help="aebd configuration (e.g. [algorithm] pressure_profile = \"step\")")
+    p.add_argument("--out", type=Path, default=Path("hil_sim_out"), metavar="DIR",
+                   help="where the report, figure and aebd log go (default hil_sim_out)")
+    p.add_argument("--no-plot", action="store_true", help="skip the figure")
+    add_timing_arguments(p)
+    p.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    try:
+        scenario = load_scenario(args.scenario)
+        cfg = read_aebd_config(args.aebd_config)
+    except (ScenarioError, ClosedLoopError) as e:
+        err(str(e))
+        return EXIT_USAGE
+    opts = LockstepOptions(args.timeout, args.retries, args.startup_timeout)
+    try:
+        res = run_closed_loop(scenario, args.out, cfg, options=opts, plot=not args.no_plot)
+    except ClosedLoopError as e:
+        err(str(e))
+        return EXIT_FAIL
+    print(f"bus: {res.bus.describe()} ({res.bus_reason})")
+    if res.result is None:
+        err("no result")
+        return EXIT_FAIL
+    rep = res.result.report
+    print(summary_line(rep))
+    code = expectations_code(rep)
+    if rep["error"]:
+        err(rep["error"])
+        print(f"aebd log: {res.daemon_log}")
+    if res.daemon_problem:
+        err(res.daemon_problem)
+        code = EXIT_FAIL
+    print_outputs(res.report_path, res.plot_path)
+    return code

@@ -1,0 +1,94 @@
+"""``hil_sim run``: one scenario against a controller already on the bus (ICD command line)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from aebd.logs import LogError, open_recorder
+from aebd.runtime.bus import BusArgError, BusOpenError, open_bus, parse_bus_args
+from hil_sim.cli.common import (
+    EXIT_FAIL,
+    EXIT_USAGE,
+    add_bus_arguments,
+    add_timing_arguments,
+    err,
+    expectations_code,
+    print_outputs,
+)
+from hil_sim.lockstep import LockstepOptions
+from hil_sim.report import summary_line
+from hil_sim.scenario import ScenarioError, load_scenario
+from hil_sim.session import RECEIVE_IDS, run_scenario, write_report
+
+
+def add_subparser(sub: Any) -> None:
+    p: argparse.ArgumentParser = sub.add_parser(
+        "run", help="run one scenario against a controller on the bus",
+        description="Run one scenario against aebd on the given bus (start aebd yourself: "
+        "'aebd run --clock bus' for --lockstep, '--clock monotonic' for --realtime).")
+    p.add_argument("--scenario", required=True, metavar="NAME_OR_FILE",
+                   help="built-in scenario name (see 'hil_sim list') or a TOML file")
+    add_bus_arguments(p)
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--lockstep", dest="mode", action="store_const", const="lockstep",
+                      help="simulator is the clock master, SIM_CLOCK per tick (default)")
+    mode.add_argument("--realtime", dest="mode", action="store_const", const="realtime",
+                      help="500 Hz on the monotonic clock; controller on its own clock")
+    p.set_defaults(mode="lockstep")
+    p.add_argument("--report", type=Path, metavar="FILE.json", help="write the JSON report")
+    p.add_argument("--plot", type=Path, metavar="FILE.png", help="write the figure")
+    p.add_argument("--log", type=Path, metavar="FILE",
+                   help="record every frame sent and received (.log candump, .asc, .blf)")
+    add_timing_arguments(p)
+    p.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    try:
+        scenario = load_scenario(args.scenario)
+    except ScenarioError as e:
+        err(str(e))
+        return EXIT_USAGE
+    try:
+        bus_args = parse_bus_args(args.bus_arg)
+    except BusArgError as e:
+        err(str(e))
+        return EXIT_USAGE
+    if not args.interface:
+        err("no CAN interface given (use --interface and --channel)")
+        return EXIT_USAGE
+    try:
+        bus = open_bus(args.interface, args.channel, bus_args, RECEIVE_IDS)
+    except BusOpenError as e:
+        err(str(e))
+        return EXIT_FAIL
+    recorder = None
+    try:
+        if args.log is not None:
+            try:
+                recorder = open_recorder(args.log, args.channel or "")
+            except LogError as e:
+                err(str(e))
+                return EXIT_USAGE
+        opts = LockstepOptions(args.timeout, args.retries, args.startup_timeout)
+        result = run_scenario(scenario, bus, args.mode,
+                              bus_name=f"{args.interface}:{args.channel}", recorder=recorder,
+                              options=opts)
+    finally:
+        if recorder is not None:
+            recorder.close()
+        bus.shutdown()
+    rep = result.report
+    print(summary_line(rep))
+    if rep["error"]:
+        err(rep["error"])
+    if args.report is not None:
+        write_report(rep, args.report)
+    if args.plot is not None:
+        from hil_sim.plot import plot_run
+
+        plot_run(result.sim, result.log, args.plot)
+    print_outputs(args.report, args.plot)
+    return expectations_code(rep)

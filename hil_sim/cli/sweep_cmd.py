@@ -1,0 +1,77 @@
+"""``hil_sim sweep``: many scenarios, each against its own spawned aebd; one table."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from hil_sim.cli.common import (
+    EXIT_EXPECT,
+    EXIT_FAIL,
+    EXIT_OK,
+    EXIT_USAGE,
+    add_timing_arguments,
+    err,
+)
+from hil_sim.closed_loop import ClosedLoopError, read_aebd_config, run_closed_loop
+from hil_sim.lockstep import LockstepOptions
+from hil_sim.scenario import ScenarioError, builtin_names, load_scenario
+from hil_sim.tables import paper_table, sweep_table
+
+
+def add_subparser(sub: Any) -> None:
+    p: argparse.ArgumentParser = sub.add_parser(
+        "sweep", help="run many scenarios (each with a spawned aebd) and print one table")
+    p.add_argument("--scenario", action="append", default=[], metavar="NAME_OR_FILE",
+                   help="repeatable; default: every built-in scenario")
+    p.add_argument("--aebd-config", type=Path, metavar="FILE", help="aebd configuration")
+    p.add_argument("--out", type=Path, default=Path("hil_sim_out"), metavar="DIR")
+    p.add_argument("--markdown", action="store_true", help="print Markdown tables")
+    p.add_argument("--plot", action="store_true", help="also write a figure per scenario")
+    add_timing_arguments(p)
+    p.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    names = args.scenario or builtin_names()
+    try:
+        scenarios = [load_scenario(n) for n in names]
+        cfg = read_aebd_config(args.aebd_config)
+    except (ScenarioError, ClosedLoopError) as e:
+        err(str(e))
+        return EXIT_USAGE
+    opts = LockstepOptions(args.timeout, args.retries, args.startup_timeout)
+    reports: list[dict[str, Any]] = []
+    code = EXIT_OK
+    for sc in tqdm(scenarios, desc="sweep", unit="scenario", leave=False):
+        try:
+            res = run_closed_loop(sc, args.out, cfg, options=opts, plot=args.plot)
+        except ClosedLoopError as e:
+            err(f"{sc.name}: {e}")
+            code = EXIT_FAIL
+            continue
+        if res.result is None:
+            code = EXIT_FAIL
+            continue
+        rep = res.result.report
+        reports.append(rep)
+        if rep["error"] or res.daemon_problem:
+            err(f"{sc.name}: {rep['error'] or res.daemon_problem}")
+            code = EXIT_FAIL
+        elif not rep["expectations_met"] and code == EXIT_OK:
+            code = EXIT_EXPECT
+    bus = reports[0]["bus"] if reports else "-"
+    print(f"{len(reports)} scenarios, lockstep, each against its own aebd ({bus} or alike)"
+          + (f", aebd config {args.aebd_config}" if args.aebd_config else ""))
+    print()
+    print(sweep_table(reports, args.markdown))
+    paper = paper_table(reports, args.markdown)
+    if paper:
+        print()
+        print(paper)
+    print()
+    print(f"reports: {args.out}/")
+    return code

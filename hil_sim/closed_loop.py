@@ -1,0 +1,96 @@
+"""The closed-loop engine: spawn ``aebd run --clock bus`` on a fresh bus, run, stop it.
+
+Talks to the daemon only over the bus. The daemon's configuration is the ``--aebd-config``
+file (if any) with the scenario's own ``[aebd]`` settings on top (e.g. the radar period of a
+20 Hz radar), written to a temporary TOML file.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from aebd.codec import AebDatabase
+from aebd.runtime.bus import BusOpenError, open_bus
+from hil_sim.buses import BusSpec, default_bus
+from hil_sim.daemon import Daemon, merged_config
+from hil_sim.lockstep import DEFAULT_OPTIONS, LockstepOptions
+from hil_sim.scenario import Scenario
+from hil_sim.session import RECEIVE_IDS, Mode, RunResult, run_scenario, write_report
+
+
+class ClosedLoopError(RuntimeError):
+    """One line: why the closed loop could not run."""
+
+
+@dataclass(slots=True)
+class ClosedLoopResult:
+    result: RunResult | None
+    bus: BusSpec
+    bus_reason: str
+    daemon_problem: str | None
+    report_path: Path | None
+    plot_path: Path | None
+    daemon_log: Path
+
+
+def read_aebd_config(path: Path | None) -> dict[str, Any]:
+    if path is None:
+        return {}
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as e:
+        raise ClosedLoopError(f"{path}: cannot read: {e.strerror or e}") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise ClosedLoopError(f"{path}: not valid TOML: {e}") from None
+
+
+def run_closed_loop(
+    scenario: Scenario,
+    out_dir: Path,
+    aebd_config: dict[str, Any] | None = None,
+    bus: BusSpec | None = None,
+    mode: Mode = "lockstep",
+    options: LockstepOptions = DEFAULT_OPTIONS,
+    plot: bool = True,
+    db: AebDatabase | None = None,
+    tag: str = "",
+) -> ClosedLoopResult:
+    if bus is None:
+        spec, why = default_bus()
+    else:
+        spec, why = bus, "given on the command line"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    stem = scenario.name + (f"-{tag}" if tag else "")
+    doc = merged_config(aebd_config or {}, scenario.aebd_config_doc())
+    daemon_log = out_dir / f"{stem}.aebd.log"
+    daemon = Daemon(spec, "bus" if mode == "lockstep" else "monotonic", daemon_log, doc or None)
+    result: RunResult | None = None
+    try:
+        try:
+            sim_bus = open_bus(spec.interface, spec.channel, spec.bus_args, RECEIVE_IDS)
+        except BusOpenError as e:
+            raise ClosedLoopError(str(e)) from None
+        try:
+            result = run_scenario(scenario, sim_bus, mode, bus_name=spec.describe(), db=db,
+                                  options=options)
+        finally:
+            sim_bus.shutdown()
+    finally:
+        died = not daemon.alive()
+        problem = daemon.stop()
+        if died and problem is None:
+            problem = f"aebd exited during the run (see {daemon_log})"
+    report_path = plot_path = None
+    if result is not None:
+        result.report["daemon_problem"] = problem
+        report_path = out_dir / f"{stem}.json"
+        write_report(result.report, report_path)
+        if plot:
+            from hil_sim.plot import plot_run
+
+            plot_path = out_dir / f"{stem}.png"
+            plot_run(result.sim, result.log, plot_path)
+    return ClosedLoopResult(result, spec, why, problem, report_path, plot_path, daemon_log)

@@ -1,0 +1,56 @@
+"""In-process closed loop: hil_sim's lockstep runner + aebd's BusClockServer on a virtual bus.
+
+Tests may import both sides (tests are not hil_sim). The daemon side is pumped in the same
+thread through the runner's ``after_clock`` hook, deterministically.
+"""
+
+from __future__ import annotations
+
+import uuid
+from typing import Any
+
+import can
+
+from aebd.codec import load_database
+from aebd.config import parse_config
+from aebd.runtime.cycle import ControlCycle
+from aebd.runtime.lockstep import BusClockServer
+from hil_sim.daemon import merged_config
+from hil_sim.scenario import Scenario, load_scenario
+from hil_sim.session import RunResult, run_scenario
+
+DB = load_database()
+
+
+def run_in_process(scenario: Scenario | str, aebd_doc: dict[str, Any] | None = None) -> RunResult:
+    sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
+    doc = merged_config(aebd_doc or {}, sc.aebd_config_doc())
+    config = parse_config(doc, source="<test>")
+    channel = f"cl-{uuid.uuid4().hex}"
+    sim_bus = can.Bus(interface="virtual", channel=channel)
+    aebd_bus = can.Bus(interface="virtual", channel=channel)
+    try:
+        server = BusClockServer(ControlCycle(config, DB), aebd_bus)
+        return run_scenario(sc, sim_bus, "lockstep", bus_name=f"virtual:{channel}", db=DB,
+                            after_clock=lambda: server.poll(0.0))
+    finally:
+        sim_bus.shutdown()
+        aebd_bus.shutdown()
+
+
+def describe(result: RunResult) -> str:
+    """What the controller did, for assertion messages: states, pressures, TTC*."""
+    rep = result.report
+    tr = result.sim.trace
+    log = result.log
+    lines = [f"state sequence: {rep['state_sequence']}",
+             f"first brake {rep['first_brake_request_s']} s, FULL {rep['first_full_s']} s, "
+             f"FULL off {rep['full_release_s']} s, peak cmd {rep['peak_pressure_cmd_mpa']} MPa, "
+             f"peak decel {rep['peak_decel_mps2']} (lead {rep['lead_peak_decel_mps2']}) m/s^2, "
+             f"min gap {rep['min_gap_m']} m, collision {rep['collision']}"]
+    samples = []
+    for k, st in zip(log.status_ticks, log.statuses, strict=True):
+        if k % 250 == 0 and k < len(tr.t_s):
+            samples.append(f"t={tr.t_s[k]:.1f}: state={st.state} ttc*={st.ttc_star_s:.1f} "
+                           f"p_cmd={tr.pressure_cmd_mpa[k]:.2f} a={tr.ego_accel_mps2[k]:.2f}")
+    return "\n".join(lines + samples)

@@ -1,0 +1,178 @@
+"""ControlCycle glue, plausibility and the monotonic loop's bookkeeping (no timing asserts)."""
+
+from __future__ import annotations
+
+import math
+import time
+import uuid
+
+import can
+
+from aebd.codec import AebBrakeCmd, AebStatus, CanFrame, Encoder, RadarLead, decode, load_database
+from aebd.config import AebdConfig
+from aebd.core.types import FaultFlags, Inputs
+from aebd.runtime.bus import open_bus
+from aebd.runtime.cycle import ControlCycle, fault_names, ttc_for_status
+from aebd.runtime.plausibility import PlausibilityFilter, PlausibilityParams, implausibility
+from aebd.runtime.realtime import MonotonicLoop
+from aebd.runtime.stop import StopFlag
+
+DB = load_database()
+R = 0.353
+
+
+def inputs(**kw: object) -> Inputs:
+    base: dict[str, object] = dict(
+        lead_valid=True, gap_m=50.0, rel_speed_mps=-2.0, rel_accel_mps2=0.0,
+        lead_sample_time_s=0.0, ego_speed_mps=20.0, ego_accel_mps2=0.0,
+        brake_pressure_mpa=0.0, road_grade_pct=0.0, wheel_speeds_radps=(20.0 / R,) * 4,
+        drive_torque_nm=100.0, accel_pedal_pct=10.0, brake_pedal=False, aeb_switch_on=True,
+    )
+    base.update(kw)
+    return Inputs(**base)  # type: ignore[arg-type]
+
+
+def test_ttc_for_status_clips() -> None:
+    assert ttc_for_status(math.inf) == 25.5
+    assert ttc_for_status(math.nan) == 25.5
+    assert ttc_for_status(99.0) == 25.5
+    assert ttc_for_status(3.25) == 3.25
+    assert ttc_for_status(-1.0) == 0.0
+
+
+def test_fault_names() -> None:
+    assert fault_names(0) == "none"
+    assert fault_names(0x81) == "radar_stale|impersonation"
+
+
+P = PlausibilityParams()
+
+
+def test_plausibility_checks() -> None:
+    assert implausibility(inputs(), 0, R, P) is None
+    assert implausibility(inputs(gap_m=-1.0), 0, R, P) == "negative_gap"
+    assert implausibility(inputs(gap_m=-1.0, lead_valid=False), 0, R, P) is None
+    assert implausibility(inputs(gap_m=math.nan), 0, R, P) == "radar_not_finite"
+    assert implausibility(inputs(wheel_speeds_radps=(10.0 / R,) * 4), 0, R, P) == (
+        "ego_speed_vs_wheels")
+    # within the margin: 1.5 m/s + 10 % of 20 m/s = 3.5 m/s
+    assert implausibility(inputs(wheel_speeds_radps=(17.0 / R,) * 4), 0, R, P) is None
+    # locked wheels under hard braking are legitimate
+    locked = inputs(wheel_speeds_radps=(0.0,) * 4, brake_pressure_mpa=12.0,
+                    ego_accel_mps2=-9.0)
+    assert implausibility(locked, 0, R, P) is None
+    # stale messages are not judged by their old values
+    assert implausibility(inputs(wheel_speeds_radps=(0.0,) * 4),
+                          int(FaultFlags.WHEEL_SPEEDS_STALE), R, P) is None
+    assert implausibility(inputs(accel_pedal_pct=120.0), 0, R, P) == "accel_pedal_out_of_range"
+    assert implausibility(inputs(ego_speed_mps=-2.0, wheel_speeds_radps=(0.0,) * 4), 0, R,
+                          P) == "negative_ego_speed"
+
+
+def test_plausibility_debounce() -> None:
+    f = PlausibilityFilter(PlausibilityParams(debounce_cycles=3))
+    seq = [f.update("x") for _ in range(3)] + [f.update(None) for _ in range(3)]
+    assert seq == [False, False, True, True, True, False]
+    assert [f.update(r) for r in ("x", None, "x", None)] == [False] * 4  # glitches ignored
+
+
+def test_shutdown_frames_are_a_zero_command() -> None:
+    cycle = ControlCycle(AebdConfig(), DB)
+    cycle.run(0.0, True)
+    frames = cycle.shutdown_frames()
+    cmd = decode(DB, frames[0].arbitration_id, frames[0].data).message
+    assert cmd == AebBrakeCmd(pressure_req_mpa=0.0, brake_req_active=False, mode=0)
+    assert isinstance(decode(DB, frames[1].arbitration_id, frames[1].data).message, AebStatus)
+
+
+def test_status_carries_fault_flags_and_overruns_mod_256() -> None:
+    cycle = ControlCycle(AebdConfig(), DB)
+    cycle.overruns = 258
+    frames = cycle.run(0.5, True)
+    st = decode(DB, frames[1].arbitration_id, frames[1].data).message
+    assert isinstance(st, AebStatus)
+    assert st.cycle_overruns == 2
+    assert st.fault_flags == 0x1F  # nothing received yet: all five stale
+    assert st.state == 5 and st.ttc_star_s == 25.5
+
+
+def test_lead_sample_time_is_the_receive_time() -> None:
+    cycle = ControlCycle(AebdConfig(), DB)
+    enc = Encoder(DB)
+    f = enc.encode(RadarLead(True, 40.0, -3.0, 0.0))
+    cycle.on_frame(f.arbitration_id, f.data, 1.234)
+    cycle.run(1.236, False)
+    assert cycle.last_inputs is not None and cycle.last_inputs.lead_sample_time_s == 1.234
+
+
+def _loop_on_virtual_bus() -> tuple[MonotonicLoop, can.BusABC, can.BusABC]:
+    ch = f"aebd-loop-{uuid.uuid4().hex}"
+    daemon_bus = open_bus("virtual", ch, {}, None)
+    peer = can.Bus(interface="virtual", channel=ch)
+    loop = MonotonicLoop(ControlCycle(AebdConfig(), DB), daemon_bus, offset_us=0)
+    return loop, daemon_bus, peer
+
+
+def test_overrun_skips_to_the_next_future_deadline_and_counts_missed_ones() -> None:
+    loop, bus, peer = _loop_on_virtual_bus()
+    try:
+        period = loop.period_ns
+        late_deadline = time.monotonic_ns() - 10 * period - period // 2
+        nxt = loop.run_once(late_deadline)
+        assert nxt > time.monotonic_ns() - period  # the next deadline is not in the past
+        assert (nxt - late_deadline) % period == 0  # still on the original grid
+        assert loop.overruns >= 10
+        assert loop.cycle.overruns == 0  # the status of this cycle was built before
+        out = [peer.recv(0.0) for _ in range(2)]
+        assert out[0] is not None and out[0].arbitration_id == 0x200
+        after_first = loop.overruns
+        loop.run_once(nxt)
+        assert loop.cycle.overruns == after_first  # what the next status reports
+    finally:
+        bus.shutdown()
+        peer.shutdown()
+
+
+def test_frames_are_stamped_in_whole_microseconds_on_receipt() -> None:
+    loop, bus, peer = _loop_on_virtual_bus()
+    try:
+        f = Encoder(DB).encode(RadarLead(True, 40.0, -3.0, 0.0))
+        peer.send(can.Message(arbitration_id=f.arbitration_id, data=f.data,
+                              is_extended_id=False))
+        peer.send(can.Message(arbitration_id=0x7F0, data=bytes(8), is_extended_id=False))
+        loop.run_once(time.monotonic_ns())
+        t = loop.cycle.monitor.latest_time_s(RadarLead)
+        assert t is not None and round(t * 1e6) / 1e6 == t
+        assert t <= loop.last_now_s and round(loop.last_now_s * 1e6) / 1e6 == loop.last_now_s
+        assert loop.sim_clock_ignored == 1  # a monotonic daemon ignores SIM_CLOCK
+    finally:
+        bus.shutdown()
+        peer.shutdown()
+
+
+def test_loop_runs_and_stops_with_a_last_zero_command() -> None:
+    loop, bus, peer = _loop_on_virtual_bus()
+    stop = StopFlag()
+    calls: list[int] = []
+
+    def on_cycle(cycles: int, overruns: int) -> None:
+        calls.append(cycles)
+        if cycles >= 20:
+            stop.set()
+
+    loop._on_cycle = on_cycle
+    try:
+        loop.run(stop)
+        frames = []
+        while (m := peer.recv(0.0)) is not None:
+            frames.append(CanFrame(m.arbitration_id, bytes(m.data)))
+        cmds = [f for f in frames if f.arbitration_id == 0x200]
+        assert len(cmds) == 21  # 20 cycles + the last words
+        last = decode(DB, 0x200, cmds[-1].data).message
+        assert last == AebBrakeCmd(0.0, False, 0)
+        statuses = [f for f in frames if f.arbitration_id == 0x210]
+        assert len(statuses) == 2 + 1  # cycles 0 and 10, then the last words
+        assert calls == list(range(1, 21))
+    finally:
+        bus.shutdown()
+        peer.shutdown()
