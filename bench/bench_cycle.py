@@ -19,6 +19,7 @@ import gc
 import statistics
 import time
 import uuid
+from typing import Any
 
 import can
 
@@ -77,6 +78,7 @@ def main(argv: list[str] | None = None) -> int:
         warning = set_fifo_priority(args.fifo)
         print(warning or f"SCHED_FIFO priority {args.fifo}")
     db = load_database()
+    step_times = _time_core_step()
     cycle = ControlCycle(AebdConfig(), db)
     enc = Encoder(db)
     script = [_frames(enc, k) for k in range(args.cycles)]
@@ -100,11 +102,33 @@ def main(argv: list[str] | None = None) -> int:
     print(f"bench_cycle: {len(times)} cycles (decode + step + encode), states seen: "
           f"{', '.join(sorted(states))}")
     _print(times, "(target p99.9 <= 200 us)")
+    print("  of which aebd.core.step alone:")
+    step_times.sort()
+    _print(step_times, "")
+    step_times.clear()
     poll = _lockstep_poll_times(db, script)
     print("bench_cycle: the daemon's share of an in-process lockstep tick: "
           "BusClockServer.poll on a python-can virtual bus (recv + cycle + send)")
     _print(poll, "(aim ~50 us)")
     return 0
+
+
+def _time_core_step() -> list[int]:
+    """Wrap the core step the cycle calls, to tell the core's share from the glue's."""
+    import aebd.runtime.cycle as cycle_mod
+
+    inner = getattr(cycle_mod, "step")  # noqa: B009 - patched below, mypy-neutral
+    clock = time.perf_counter_ns
+    times: list[int] = []
+
+    def timed(*args: Any) -> Any:
+        t0 = clock()
+        out = inner(*args)
+        times.append(clock() - t0)
+        return out
+
+    setattr(cycle_mod, "step", timed)  # noqa: B010
+    return times
 
 
 def _print(times: list[int], target: str) -> None:

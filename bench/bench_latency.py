@@ -3,7 +3,8 @@
 Starts ``aebd run`` (monotonic clock) as a subprocess on a private udp_multicast group
 (hop_limit 0) with AEB_STATUS on every cycle, and plays the sensors from this process at
 500 Hz: wheels and ego motion consistent at 20 m/s, a lead 2 m/s slower. Every 20-40 ms
-(random phase against the daemon's loop) the lead's gap steps between 20 m and 40 m, so
+(sent at once, off the sensor grid, so at a random phase against the daemon's loop) the
+lead's gap steps between 20 m and 40 m, so
 TTC* steps between 10 s and 20 s (STANDBY either way). The latency of a probe is from the
 send of the first RADAR_LEAD with the new gap to the arrival of the AEB_BRAKE_CMD of the
 cycle whose AEB_STATUS first shows the new TTC* (the command precedes the status in a
@@ -99,10 +100,14 @@ def main(argv: list[str] | None = None) -> int:
     try:
         while clock() < t_end and proc.poll() is None:
             now = clock()
+            if probe_sent_ns is None and now >= next_probe_ns:
+                # the probe goes out at once, off the 2 ms sensor grid: its phase against
+                # the daemon's loop is random (a grid-locked probe would always see the
+                # same phase, both loops running at 500 Hz)
+                gap_i ^= 1
+                probe_sent_ns = clock()
+                send(RadarLead(True, gaps[gap_i], -2.0, 0.0))
             if now >= next_send_ns:
-                if probe_sent_ns is None and now >= next_probe_ns:
-                    gap_i ^= 1
-                    probe_sent_ns = clock()
                 send(RadarLead(True, gaps[gap_i], -2.0, 0.0))
                 send(WheelSpeeds(*(20.0 / R_M,) * 4))
                 send(EgoMotion(20.0, 0.0, 0.0, 0.0))

@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import gc
 import itertools
+import logging
 import os
 import time
 import uuid
@@ -59,6 +60,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--gc-freeze", action="store_true", help="as [runtime] gc_freeze")
     ap.add_argument("--no-traffic", action="store_true", help="no sensor frames")
     args = ap.parse_args(argv)
+    logging.getLogger("aebd").setLevel(logging.ERROR)  # figures below, not log lines
 
     db = load_database()
     channel = f"bench-period-{uuid.uuid4().hex}"

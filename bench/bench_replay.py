@@ -31,7 +31,7 @@ import can
 
 from aebd.codec import load_database
 from aebd.config import AebdConfig
-from aebd.logs import Recorder, SyncWriter, open_recorder, open_writer
+from aebd.logs import Recorder, SyncWriter, open_log, open_recorder, open_writer
 from aebd.replay.runner import replay_file
 from aebd.replay.synth import SynthScenario, synth_frames
 
@@ -39,8 +39,9 @@ from aebd.replay.synth import SynthScenario, synth_frames
 def make_log(path: Path, ticks: int) -> None:
     db = load_database()
     writer = SyncWriter(open_writer(path))
-    for f in synth_frames(db, SynthScenario(ticks=ticks, gap_m=400.0, lead_speed_mps=19.0,
-                                            lead_decel_mps2=0.02)):
+    for f in synth_frames(
+        db, SynthScenario(ticks=ticks, gap_m=400.0, lead_speed_mps=19.0, lead_decel_mps2=0.02)
+    ):
         (writer.rx if f.is_rx else writer.tx)(f.arbitration_id, f.data, f.t_s)
     writer.close()
 
@@ -49,8 +50,12 @@ def child_peak_rss_mb(path: Path) -> tuple[float, float, int]:
     """(peak RSS MB, wall s, exit status) of ``aebd replay --compare`` in a fresh process."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "aebd.cli.replay", str(path), "--compare"],
-                          capture_output=True, text=True, check=False)
+    proc = subprocess.run(
+        [sys.executable, "-m", "aebd.cli.replay", str(path), "--compare"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     wall_s = time.perf_counter() - t0
     peak_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     return max(peak_kb, before) / 1024.0, wall_s, proc.returncode
@@ -119,8 +124,15 @@ def main() -> int:
             log = tmp / "ten_minutes.log"
             t0 = time.perf_counter()
             make_log(log, args.ticks)
-            print(f"generated {log.name}: {args.ticks} ticks, {log.stat().st_size / 1e6:.1f} MB "
-                  f"in {time.perf_counter() - t0:.1f} s")
+            print(
+                f"generated {log.name}: {args.ticks} ticks, {log.stat().st_size / 1e6:.1f} MB "
+                f"in {time.perf_counter() - t0:.1f} s"
+            )
+        t0 = time.perf_counter()
+        reader = open_log(log)
+        n_read = sum(1 for _ in reader)
+        read_s = time.perf_counter() - t0
+        print(f"reader alone: {n_read} frames in {read_s:.2f} s, {n_read / read_s:,.0f} frames/s")
         db = load_database()
         config = AebdConfig()
         profiler = cProfile.Profile() if args.profile else None
@@ -134,10 +146,14 @@ def main() -> int:
         s = outcome.stats
         cmp = outcome.comparison
         verdict = "match" if cmp is not None and cmp.matches else "DIVERGED"
-        print(f"replay --compare: {outcome.frames_read} frames, {s.cycles} cycles, "
-              f"{s.span_s:.1f} s of log in {wall_s:.2f} s wall ({verdict})")
-        print(f"  throughput: {outcome.frames_read / wall_s:,.0f} frames/s, "
-              f"{s.cycles / wall_s:,.0f} cycles/s, {wall_s / max(s.cycles, 1) * 1e6:.1f} us/cycle")
+        print(
+            f"replay --compare: {outcome.frames_read} frames, {s.cycles} cycles, "
+            f"{s.span_s:.1f} s of log in {wall_s:.2f} s wall ({verdict})"
+        )
+        print(
+            f"  throughput: {outcome.frames_read / wall_s:,.0f} frames/s, "
+            f"{s.cycles / wall_s:,.0f} cycles/s, {wall_s / max(s.cycles, 1) * 1e6:.1f} us/cycle"
+        )
         print(f"  real-time multiple: {s.span_s / wall_s:.1f}x (target >= 100x)")
         if profiler is not None:
             pstats.Stats(profiler).sort_stats("tottime").print_stats(18)
@@ -145,17 +161,23 @@ def main() -> int:
             short = tmp / "tenth.log"
             make_log(short, max(args.ticks // 10, 1))
             short_mb, _, _ = child_peak_rss_mb(short)
-            print(f"peak RSS of `aebd replay --compare` (child process), a tenth of the log "
-                  f"({short.stat().st_size / 1e6:.1f} MB): {short_mb:.0f} MB")
+            print(
+                f"peak RSS of `aebd replay --compare` (child process), a tenth of the log "
+                f"({short.stat().st_size / 1e6:.1f} MB): {short_mb:.0f} MB"
+            )
         peak_mb, child_wall_s, code = child_peak_rss_mb(log)
-        print(f"peak RSS of `aebd replay --compare` (child process), the whole log "
-              f"({log.stat().st_size / 1e6:.0f} MB): {peak_mb:.0f} MB "
-              f"({child_wall_s:.1f} s wall, exit {code})")
+        print(
+            f"peak RSS of `aebd replay --compare` (child process), the whole log "
+            f"({log.stat().st_size / 1e6:.0f} MB): {peak_mb:.0f} MB "
+            f"({child_wall_s:.1f} s wall, exit {code})"
+        )
         print(f"Recorder.rx(): {recorder_cost_us():.2f} us/call (the append; writer parked)")
         for label, path in (("no recorder", None), ("recording .log", tmp / "loop.log")):
             p50, p99, worst = loop_lateness_us(path)
-            print(f"500 Hz sleep loop, {label}: wake-up lateness p50 {p50:.0f} us, "
-                  f"p99 {p99:.0f} us, max {worst:.0f} us")
+            print(
+                f"500 Hz sleep loop, {label}: wake-up lateness p50 {p50:.0f} us, "
+                f"p99 {p99:.0f} us, max {worst:.0f} us"
+            )
     return 0
 
 

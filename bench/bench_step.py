@@ -1,15 +1,20 @@
 """Benchmark of aebd.core.step: median and p99 on cycles without and with a replan.
 
-Runs the paper's partial-braking situation open loop (a lead decelerating ahead of a
-110 km/h ego) so that both kinds of cycle occur, times every call with perf_counter_ns, and
-classifies a cycle as a replan when a new recovery plan was created during it.
+The inputs keep TTC* in the partial-braking band most of the time (a plan every 250 cycles),
+with slowly varying values, and alternate with stretches of free driving, so that STANDBY,
+PARTIAL_RECOVERY and PARTIAL_RELEASE cycles all occur. Every call is timed with
+perf_counter_ns; a cycle counts as a replan when it created a new recovery plan.
 
-    .venv/bin/python bench/bench_step.py [--cycles N] [--repeats R]
+    .venv/bin/python bench/bench_step.py [--cycles N] [--no-gc]
+
+Targets (docs): p99 <= 50 us without a replan, <= 300 us with one, on an idle core.
 """
 
 from __future__ import annotations
 
 import argparse
+import gc
+import math
 import statistics
 import time
 
@@ -18,9 +23,35 @@ from aebd.core import ControllerParams, Inputs, initial_state, step
 
 def _percentile(sorted_us: list[float], q: float) -> float:
     if not sorted_us:
-        return float("nan")
-    i = min(round(q * (len(sorted_us) - 1)), len(sorted_us) - 1)
-    return sorted_us[i]
+        return math.nan
+    return sorted_us[min(round(q * (len(sorted_us) - 1)), len(sorted_us) - 1)]
+
+
+def _inputs(k: int, dt: float) -> Inputs:
+    t = k * dt
+    phase = t % 8.0
+    wobble = 0.05 * math.sin(2.0 * math.pi * 1.3 * t)
+    if phase < 6.0:  # closing on a braking lead: TTC* about 3.2 s
+        gap, rel_v, rel_a = 30.0 + wobble, -3.0 + wobble, -4.0 + wobble
+    else:  # free driving: nothing ahead
+        gap, rel_v, rel_a = 80.0, 1.0, 0.0
+    ego_v = 30.0 - 0.5 * wobble
+    return Inputs(
+        lead_valid=True,
+        gap_m=gap,
+        rel_speed_mps=rel_v,
+        rel_accel_mps2=rel_a,
+        lead_sample_time_s=t,
+        ego_speed_mps=ego_v,
+        ego_accel_mps2=-1.0 + wobble,
+        brake_pressure_mpa=1.0,
+        road_grade_pct=0.0,
+        wheel_speeds_radps=(ego_v / 0.353,) * 4,
+        drive_torque_nm=0.0,
+        accel_pedal_pct=0.0,
+        brake_pedal=False,
+        aeb_switch_on=True,
+    )
 
 
 def run(cycles: int) -> tuple[list[float], list[float]]:
@@ -29,65 +60,35 @@ def run(cycles: int) -> tuple[list[float], list[float]]:
     state = initial_state(params)
     plain_us: list[float] = []
     replan_us: list[float] = []
-    v_e, v_l, gap = 30.56, 30.56, 40.0
-    p_act = 0.0
+    inputs = [_inputs(k, dt) for k in range(cycles)]
+    clock = time.perf_counter_ns
     for k in range(cycles):
-        t = k * dt
-        cycle_t = t % 6.0
-        a_l = -3.0 if 0.5 <= cycle_t < 2.5 else (1.5 if cycle_t >= 4.0 and v_l < 30.0 else 0.0)
-        a_e = -2.2 * p_act - 0.25
-        inputs = Inputs(
-            True,
-            gap,
-            v_l - v_e,
-            a_l - a_e,
-            t,
-            v_e,
-            a_e,
-            p_act,
-            0.0,
-            (v_e / 0.353,) * 4,
-            0.0,
-            0.0,
-            False,
-            True,
-            0,
-        )
         before = state.plan
-        t0 = time.perf_counter_ns()
-        state, out = step(params, state, inputs, t)
-        elapsed_us = (time.perf_counter_ns() - t0) / 1000.0
+        t0 = clock()
+        state, _ = step(params, state, inputs[k], k * dt)
+        elapsed_us = (clock() - t0) / 1000.0
         if state.plan is not None and state.plan is not before:
             replan_us.append(elapsed_us)
         else:
             plain_us.append(elapsed_us)
-        p_act += (out.pressure_req_mpa - p_act) * dt / 0.06
-        gap = max(gap + (v_l - v_e) * dt, 1.0)
-        v_e = max(v_e + a_e * dt, 5.0)
-        v_l = max(v_l + a_l * dt, 5.0)
-        if cycle_t > 5.99:
-            v_e, v_l, gap = 30.56, 30.56, 40.0
     return plain_us, replan_us
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--cycles", type=int, default=30000)
-    parser.add_argument("--repeats", type=int, default=1)
+    parser = argparse.ArgumentParser(description="Time aebd.core.step")
+    parser.add_argument("--cycles", type=int, default=50000)
+    parser.add_argument("--no-gc", action="store_true", help="disable the cyclic GC while timing")
     args = parser.parse_args()
-    plain: list[float] = []
-    replan: list[float] = []
-    for _ in range(args.repeats):
-        p, r = run(args.cycles)
-        plain += p
-        replan += r
+    if args.no_gc:
+        gc.disable()
+    plain, replan = run(args.cycles)
     for name, xs in (("no replan", plain), ("replan", replan)):
         xs.sort()
-        med = statistics.median(xs) if xs else float("nan")
-        print(
-            f"{name:10s} n={len(xs):6d} median={med:7.1f} us  p99={_percentile(xs, 0.99):7.1f} us"
-            f"  max={xs[-1] if xs else float('nan'):8.1f} us"
-        )
+        med = statistics.median(xs) if xs else math.nan
+        p99 = _percentile(xs, 0.99)
+        top = xs[-1] if xs else math.nan
+        print(f"{name:10s} n={len(xs):6d} median={med:7.1f} us  p99={p99:7.1f} us", end="")
+        print(f"  max={top:8.1f} us")
 
 
 if __name__ == "__main__":

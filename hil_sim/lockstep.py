@@ -38,7 +38,7 @@ class ControllerTimeoutError(RuntimeError):
 @dataclass(frozen=True, slots=True)
 class LockstepOptions:
     timeout_s: float = 0.02
-    max_retries: int = 10
+    max_retries: int = 25
     startup_timeout_s: float = 15.0
 
 
@@ -84,9 +84,9 @@ def run_lockstep(
                 after_clock()
             retries = 0
             first = answered < 0
-            limit = (options.startup_timeout_s if first else
-                     options.timeout_s * (options.max_retries + 1))
-            give_up = time.monotonic() + limit
+            # Before the first answer: wall time (daemon starting); after: retries only, so
+            # that a descheduled simulator on a loaded machine does not give up early.
+            give_up = time.monotonic() + options.startup_timeout_s
             deadline = time.monotonic() + options.timeout_s
             cmd = None
             while cmd is None:
@@ -94,7 +94,7 @@ def run_lockstep(
                 msg = recv(timeout=remaining) if remaining > 0.0 else None
                 if msg is None:
                     now = time.monotonic()
-                    if now >= give_up or (not first and retries >= options.max_retries):
+                    if (first and now >= give_up) or (not first and retries >= options.max_retries):
                         log.clock_retries += retries
                         raise ControllerTimeoutError(k, retries)
                     if first:

@@ -80,6 +80,21 @@ def paper_table(reports: list[dict[str, Any]], markdown: bool) -> str:
     return _render(["scenario", "figure", "paper", "ours"], rows, markdown)
 
 
+def baseline_table(pairs: list[tuple[dict[str, Any], dict[str, Any]]], markdown: bool) -> str:
+    """The cubic pressure profile against the step baseline on the same scenarios."""
+    rows = []
+    for cubic, step in pairs:
+        rows.append([cubic["scenario"], _cell(cubic.get("peak_jerk_mps3")),
+                     _cell(step.get("peak_jerk_mps3")), _cell(cubic.get("rms_jerk_mps3")),
+                     _cell(step.get("rms_jerk_mps3")), _cell(cubic.get("peak_decel_mps2")),
+                     _cell(step.get("peak_decel_mps2")), _cell(cubic.get("min_gap_m")),
+                     _cell(step.get("min_gap_m"))])
+    header = ["scenario", "peak jerk cubic", "peak jerk step", "RMS jerk cubic",
+              "RMS jerk step", "peak decel cubic", "peak decel step", "min gap cubic",
+              "min gap step"]
+    return _render(header, rows, markdown)
+
+
 def _render(header: list[str], rows: list[list[str]], markdown: bool) -> str:
     if markdown:
         lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]

@@ -15,6 +15,7 @@ Usage: ``python tools/regen_golden.py [--out DIR] [--only NAME ...] [--ticks N]`
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 import uuid
 from dataclasses import dataclass, replace
@@ -70,11 +71,16 @@ def record(golden: Golden, out_dir: Path) -> Path:
     recorder = open_recorder(path, capacity=1 << 22)
     aebd_side = golden.side == "aebd"
     try:
-        server = BusClockServer(ControlCycle(AebdConfig(), db), daemon_bus,
-                                recorder=recorder if aebd_side else None)
-        run = run_lockstep(Simulation(scenario, db), sim_bus, LockstepOptions(),
-                           after_clock=lambda: _pump(server),
-                           recorder=None if aebd_side else recorder)
+        server = BusClockServer(
+            ControlCycle(AebdConfig(), db), daemon_bus, recorder=recorder if aebd_side else None
+        )
+        run = run_lockstep(
+            Simulation(scenario, db),
+            sim_bus,
+            LockstepOptions(),
+            after_clock=lambda: _pump(server),
+            recorder=None if aebd_side else recorder,
+        )
         if aebd_side:
             server.shutdown()  # the daemon's last words end its own log
     finally:
@@ -82,8 +88,9 @@ def record(golden: Golden, out_dir: Path) -> Path:
         sim_bus.shutdown()
         daemon_bus.shutdown()
     if recorder.dropped or recorder.error:
-        raise SystemExit(f"{path}: recording lost frames ({recorder.dropped} dropped, "
-                         f"{recorder.error})")
+        raise SystemExit(
+            f"{path}: recording lost frames ({recorder.dropped} dropped, {recorder.error})"
+        )
     if run.error:
         raise SystemExit(f"{golden.name}: {run.error}")
     return path
@@ -110,7 +117,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=DATA_DIR, help="directory (tests/data)")
     parser.add_argument("--only", nargs="*", default=None, metavar="NAME")
+    parser.add_argument("--verbose", action="store_true", help="show the daemon's log lines")
     args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.ERROR, format="%(name)s: %(message)s"
+    )
     args.out.mkdir(parents=True, exist_ok=True)
     for golden in GOLDEN:
         if args.only and golden.name not in args.only:

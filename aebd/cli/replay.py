@@ -41,19 +41,36 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def _arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("file", type=Path, help="log to replay (.log candump -L, .log.gz, "
-                        ".asc, .blf)")
-    parser.add_argument("--out", type=Path, metavar="FILE",
-                        help="write the fed inputs and the replayed outputs to this log")
-    parser.add_argument("--compare", action="store_true",
-                        help="compare replayed AEB_BRAKE_CMD/AEB_STATUS with the logged ones")
+    parser.add_argument(
+        "file", type=Path, help="log to replay (.log candump -L, .log.gz, .asc, .blf)"
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        metavar="FILE",
+        help="write the fed inputs and the replayed outputs to this log",
+    )
+    parser.add_argument(
+        "--compare",
+        action="store_true",
+        help="compare replayed AEB_BRAKE_CMD/AEB_STATUS with the logged ones",
+    )
     parser.add_argument("--config", type=Path, metavar="FILE", help="aebd TOML configuration")
     parser.add_argument("--dbc", type=Path, metavar="FILE", help="DBC (default: the project's)")
-    parser.add_argument("--clock", choices=("auto", *CLOCK_MODES), default="auto",
-                        help="auto (default): lockstep if the log has SIM_CLOCK, else at "
-                        "each logged AEB_BRAKE_CMD, else every control period")
-    parser.add_argument("--max-reported", type=int, default=5, metavar="N",
-                        help="bad lines reported one by one (the rest are counted)")
+    parser.add_argument(
+        "--clock",
+        choices=("auto", *CLOCK_MODES),
+        default="auto",
+        help="auto (default): lockstep if the log has SIM_CLOCK, else at "
+        "each logged AEB_BRAKE_CMD, else every control period",
+    )
+    parser.add_argument(
+        "--max-reported",
+        type=int,
+        default=5,
+        metavar="N",
+        help="bad lines reported one by one (the rest are counted)",
+    )
 
 
 def _error(text: str) -> int:
@@ -75,8 +92,15 @@ def run(args: argparse.Namespace) -> int:
         return _error(f"--out {args.out} is the log being replayed")
     clock: ClockMode | None = None if args.clock == "auto" else args.clock
     try:
-        outcome = replay_file(args.file, config, db, clock=clock, out=args.out,
-                              compare=args.compare, max_reported=args.max_reported)
+        outcome = replay_file(
+            args.file,
+            config,
+            db,
+            clock=clock,
+            out=args.out,
+            compare=args.compare,
+            max_reported=args.max_reported,
+        )
     except LogError as exc:
         return _error(str(exc))
     except KeyboardInterrupt:

@@ -64,23 +64,50 @@ def fault_reason(inputs: Inputs, now_s: float, last_now_s: float) -> str | None:
             for bit, name in _FLAG_NAMES:
                 if flags & bit:
                     return f"fault:{name}"
-        for name, lo, hi in _ALWAYS:
-            x = getattr(inputs, name)
-            if not lo - _TOL <= x <= hi + _TOL:
-                return _bad(name, x)
-        for i, w in enumerate(inputs.wheel_speeds_radps):
-            if not -_TOL <= w <= _WHEEL_MAX_RADPS + _TOL:
-                return _bad(f"wheel_speeds_radps[{i}]", w)
-        if len(inputs.wheel_speeds_radps) != 4:
-            return "fault:type:wheel_speeds_radps"
-        if inputs.lead_valid:
-            for name, lo, hi in _LEAD:
-                x = getattr(inputs, name)
-                if not lo - _TOL <= x <= hi + _TOL:
-                    return _bad(name, x)
-            t = inputs.lead_sample_time_s
-            if not -math.inf < t < math.inf:
-                return _bad("lead_sample_time_s", t)
+        i = inputs
+        w = i.wheel_speeds_radps
+        # Fast path: one chained comparison per value (False for NaN and infinities).
+        if (
+            -_TOL <= i.ego_speed_mps <= 100.0 + _TOL
+            and -20.0 - _TOL <= i.ego_accel_mps2 <= 20.0 + _TOL
+            and -_TOL <= i.brake_pressure_mpa <= 25.0 + _TOL
+            and -30.0 - _TOL <= i.road_grade_pct <= 30.0 + _TOL
+            and -5000.0 - _TOL <= i.drive_torque_nm <= 5000.0 + _TOL
+            and -_TOL <= i.accel_pedal_pct <= 100.0 + _TOL
+            and len(w) == 4
+            and -_TOL <= w[0] <= _WHEEL_MAX_RADPS + _TOL
+            and -_TOL <= w[1] <= _WHEEL_MAX_RADPS + _TOL
+            and -_TOL <= w[2] <= _WHEEL_MAX_RADPS + _TOL
+            and -_TOL <= w[3] <= _WHEEL_MAX_RADPS + _TOL
+            and (
+                not i.lead_valid
+                or (
+                    -_TOL <= i.gap_m <= 400.0 + _TOL
+                    and -60.0 - _TOL <= i.rel_speed_mps <= 60.0 + _TOL
+                    and -20.0 - _TOL <= i.rel_accel_mps2 <= 20.0 + _TOL
+                    and -math.inf < i.lead_sample_time_s < math.inf
+                )
+            )
+        ):
+            return None
+        return _slow_reason(inputs)
     except (TypeError, AttributeError):  # not an Inputs of numbers (caller bug): no raise
         return "fault:type:inputs"
-    return None
+
+
+def _slow_reason(inputs: Inputs) -> str:
+    """Which value failed the fast path (the same checks, one by one, to name it)."""
+    for name, lo, hi in _ALWAYS:
+        x = getattr(inputs, name)
+        if not lo - _TOL <= x <= hi + _TOL:
+            return _bad(name, x)
+    if len(inputs.wheel_speeds_radps) != 4:
+        return "fault:type:wheel_speeds_radps"
+    for k, w in enumerate(inputs.wheel_speeds_radps):
+        if not -_TOL <= w <= _WHEEL_MAX_RADPS + _TOL:
+            return _bad(f"wheel_speeds_radps[{k}]", w)
+    for name, lo, hi in _LEAD:
+        x = getattr(inputs, name)
+        if not lo - _TOL <= x <= hi + _TOL:
+            return _bad(name, x)
+    return _bad("lead_sample_time_s", inputs.lead_sample_time_s)

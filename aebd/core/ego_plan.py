@@ -65,14 +65,11 @@ def plan_ego(
     acc = -2.0 * (v * ttc_0 + s) / (ttc_0 * ttc_0)
     if vl == 0.0 and al_0 < 0.0:
         al_0 = 0.0
-    taus = [0.0]
     gaps = [s]
     rels = [v]
     racc = [acc]
     vls = [vl]
     als = [al_0]
-    vel = [vl - v]
-    eac = [al_0 - acc]
     al_prev = a_lo if b0 < a_lo else (a_hi if b0 > a_hi else b0)
     half_h = 0.5 * h
     h6 = h / 6.0
@@ -100,27 +97,22 @@ def plan_ego(
         al_m = a_lo if al_m < a_lo else (a_hi if al_m > a_hi else al_m)
         al_1 = b0 + t1 * (b1 + t1 * b2)
         al_1 = a_lo if al_1 < a_lo else (a_hi if al_1 > a_hi else al_1)
-        if vl > 0.0:
-            vl += h6 * (al_prev + 4.0 * al_m + al_1)
-            if vl < 0.0:
-                vl = 0.0
+        vl += h6 * (al_prev + 4.0 * al_m + al_1)
+        if vl < 0.0:  # a stopped lead stands (and may start again with a_L > 0)
+            vl = 0.0
         al_prev = al_1
-        al_eff = 0.0 if (vl == 0.0 and al_1 < 0.0) else al_1
-        taus.append(t1)
         gaps.append(s)
         rels.append(v)
         racc.append(acc)
         vls.append(vl)
-        als.append(al_eff)
-        vel.append(vl - v)
-        eac.append(al_eff - acc)
+        als.append(0.0 if (vl == 0.0 and al_1 < 0.0) else al_1)
     return EgoPlan(
-        tuple(taus),
+        tuple([k * h for k in range(steps + 1)]),
         tuple(gaps),
         tuple(rels),
         tuple(racc),
         tuple(vls),
         tuple(als),
-        tuple(vel),
-        tuple(eac),
+        tuple([a - b for a, b in zip(vls, rels, strict=True)]),
+        tuple([a - b for a, b in zip(als, racc, strict=True)]),
     )

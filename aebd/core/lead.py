@@ -39,17 +39,14 @@ def add_sample(
     times = history.times_s
     if times and time_s <= times[-1]:
         return history  # not a new radar sample (or a clock going backwards: ignore it)
-    times = (*times, time_s)
-    accels = (*history.accels_mps2, accel_mps2)
     oldest_s = time_s - window_s - 1e-9
-    first = 0
     n = len(times)
-    while first < n - 1 and (times[first] < oldest_s or n - first > MAX_LEAD_SAMPLES):
+    first = 0
+    while first < n and (times[first] < oldest_s or n + 1 - first > MAX_LEAD_SAMPLES):
         first += 1
     if first:
-        times = times[first:]
-        accels = accels[first:]
-    return LeadHistory(times, accels)
+        return LeadHistory((*times[first:], time_s), (*history.accels_mps2[first:], accel_mps2))
+    return LeadHistory((*times, time_s), (*history.accels_mps2, accel_mps2))
 
 
 @dataclass(frozen=True, slots=True)
@@ -96,12 +93,14 @@ def fit_lead(
     accel_min_mps2: float,
     accel_max_mps2: float,
     fallback_accel_mps2: float,
+    bounded: bool = True,
 ) -> LeadExtrapolation:
     """Least-squares polynomial of the history in ``tau = t - t0_s``, clamped on evaluation.
 
     With no sample at all, the constant ``fallback_accel_mps2`` (the current measurement).
     With two or more, the evaluation clamp is the observed range intersected with
-    ``[accel_min_mps2, accel_max_mps2]``.
+    ``[accel_min_mps2, accel_max_mps2]``; ``bounded=False`` is the paper's literal
+    extrapolation, clamped to the parameter range only (for comparisons).
     Times are scaled by the window length for conditioning; a (near-)singular quadratic
     system falls back to the linear fit.
     """
@@ -112,30 +111,27 @@ def fit_lead(
         return LeadExtrapolation(fallback_accel_mps2, 0.0, 0.0, accel_min_mps2, accel_max_mps2)
     if n == 1:
         return LeadExtrapolation(accels[0], 0.0, 0.0, accel_min_mps2, accel_max_mps2)
-    # Bound the extrapolation by what was observed (and by the parameter clamps).
-    lo = max(accel_min_mps2, min(accels))
-    hi = min(accel_max_mps2, max(accels))
-    if hi < lo:  # observations entirely outside the parameter range
-        hi = lo
-    accel_min_mps2, accel_max_mps2 = lo, hi
+    if bounded:  # bound the extrapolation by what was observed (and the parameter clamps)
+        lo = max(accel_min_mps2, min(accels))
+        hi = min(accel_max_mps2, max(accels))
+        if hi < lo:  # observations entirely outside the parameter range
+            hi = lo
+        accel_min_mps2, accel_max_mps2 = lo, hi
     span_s = times[-1] - times[0]
     if span_s <= 0.0:
         mean = sum(accels) / n
         return LeadExtrapolation(mean, 0.0, 0.0, accel_min_mps2, accel_max_mps2)
     scale = 1.0 / span_s
     s0 = float(n)
-    s1 = s2 = s3 = s4 = 0.0
-    r0 = r1 = r2 = 0.0
-    for t, a in zip(times, accels, strict=True):
-        x = (t - t0_s) * scale
-        x2 = x * x
-        s1 += x
-        s2 += x2
-        s3 += x2 * x
-        s4 += x2 * x2
-        r0 += a
-        r1 += a * x
-        r2 += a * x2
+    xs = [(t - t0_s) * scale for t in times]
+    x2s = [x * x for x in xs]
+    s1 = sum(xs)
+    s2 = sum(x2s)
+    s3 = sum([x2 * x for x2, x in zip(x2s, xs, strict=True)])
+    s4 = sum([x2 * x2 for x2 in x2s])
+    r0 = sum(accels)
+    r1 = sum([a * x for a, x in zip(accels, xs, strict=True)])
+    r2 = sum([a * x2 for a, x2 in zip(accels, x2s, strict=True)])
     if n >= 3:
         sol = _solve3([[s0, s1, s2], [s1, s2, s3], [s2, s3, s4]], [r0, r1, r2])
         if sol is not None:

@@ -28,6 +28,8 @@ FULL = AebState.FULL
 INHIBITED = AebState.INHIBITED
 FAULT = AebState.FAULT
 _BRAKING = (RECOVERY, RELEASE, FULL)
+#: Ego speed below which FULL ends when nothing is closing in (ICD speed resolution 0.01).
+STANDSTILL_SPEED_MPS = 0.1
 
 
 def _ttc_now(params: ControllerParams, inputs: Inputs) -> float:
@@ -187,6 +189,10 @@ def _zones(
             exit_reason = "no_lead"
         elif inputs.rel_speed_mps > 0.0:
             exit_reason = "rel_speed>0"
+        elif inputs.ego_speed_mps <= STANDSTILL_SPEED_MPS and inputs.rel_speed_mps >= 0.0:
+            # Both stopped (a lead braking to a stop faster than the ego can): the relative
+            # speed can never become positive; hold no longer than the standstill.
+            exit_reason = "standstill"
         else:
             _full(params, k)
             return

@@ -163,11 +163,15 @@ class LogReader:
                 yield held
                 last_t_s, held = held.t_s, frame
             elif frame.t_s >= last_t_s and (
-                    held.t_s - frame.t_s > frame.t_s - last_t_s or last_t_s == -math.inf):
+                held.t_s - frame.t_s > frame.t_s - last_t_s or last_t_s == -math.inf
+            ):
                 # ``held`` is further ahead of ``frame`` than ``frame`` is of the frame
                 # before: ``held`` jumped ahead (else ``frame`` went backwards)
-                self.note(held.line, f"timestamp jumps ahead ({held.t_s:.6f}, next frame "
-                                     f"{frame.t_s:.6f}); frame skipped")
+                self.note(
+                    held.line,
+                    f"timestamp jumps ahead ({held.t_s:.6f}, next frame "
+                    f"{frame.t_s:.6f}); frame skipped",
+                )
                 held = frame
             else:
                 self._backwards(frame, held.t_s)
@@ -176,8 +180,10 @@ class LogReader:
             yield held
 
     def _backwards(self, frame: LogFrame, after_s: float) -> None:
-        self.note(frame.line, f"timestamp goes backwards ({frame.t_s:.6f} after "
-                              f"{after_s:.6f}); frame skipped")
+        self.note(
+            frame.line,
+            f"timestamp goes backwards ({frame.t_s:.6f} after {after_s:.6f}); frame skipped",
+        )
 
     def _open_text(self) -> TextIO:
         if self.path.suffix.lower() == ".gz":
@@ -207,8 +213,9 @@ class LogReader:
             except (EOFError, gzip.BadGzipFile) as exc:
                 self.stopped_early = f"{self.path}:{number + 1}: unreadable from here: {exc}"
             except OSError as exc:
-                raise LogError(f"{self.path}:{number + 1}: read error: "
-                               f"{exc.strerror or exc}") from None
+                raise LogError(
+                    f"{self.path}:{number + 1}: read error: {exc.strerror or exc}"
+                ) from None
             finally:
                 self.lines = number
 
@@ -224,11 +231,17 @@ class LogReader:
                 if msg.is_error_frame or msg.is_remote_frame or msg.is_fd or msg.dlc > 8:
                     self.note(index, "error, remote or CAN FD frame")
                     continue
-                yield LogFrame(float(msg.timestamp), int(msg.arbitration_id),
-                               bytes(msg.data), index, bool(msg.is_rx))
+                yield LogFrame(
+                    float(msg.timestamp),
+                    int(msg.arbitration_id),
+                    bytes(msg.data),
+                    index,
+                    bool(msg.is_rx),
+                )
         except Exception as exc:  # python-can readers raise anything on junk
-            self.stopped_early = (f"{self.path}: frame {index + 1}: unreadable from here: "
-                                  f"{type(exc).__name__}: {exc}")
+            self.stopped_early = (
+                f"{self.path}: frame {index + 1}: unreadable from here: {type(exc).__name__}: {exc}"
+            )
         finally:
             self.lines = index
             reader.stop()
@@ -239,8 +252,10 @@ def open_log(path: Path, max_reported: int = 5) -> LogReader:
     path = Path(path)
     fmt = log_format(path)
     if fmt not in READ_SUFFIXES:
-        raise LogError(f"{path}: unknown log format {fmt or '(no suffix)'!r} "
-                       f"(readable: {', '.join(READ_SUFFIXES)}, .log.gz, .asc.gz)")
+        raise LogError(
+            f"{path}: unknown log format {fmt or '(no suffix)'!r} "
+            f"(readable: {', '.join(READ_SUFFIXES)}, .log.gz, .asc.gz)"
+        )
     if not path.exists():
         raise LogError(f"{path}: no such file")
     if not path.is_file():

@@ -37,8 +37,14 @@ _Item = tuple[int, bytes, float, bool]
 class Recorder:
     """Records frames to ``sink`` from a background thread; see the module docstring."""
 
-    def __init__(self, sink: MessageSink, *, channel: str = "can0", name: str = "log",
-                 capacity: int = DEFAULT_CAPACITY) -> None:
+    def __init__(
+        self,
+        sink: MessageSink,
+        *,
+        channel: str = "can0",
+        name: str = "log",
+        capacity: int = DEFAULT_CAPACITY,
+    ) -> None:
         if capacity < 1:
             raise ValueError(f"capacity = {capacity}: must be >= 1")
         self._sink = sink
@@ -52,8 +58,7 @@ class Recorder:
         self._error: str | None = None
         self._stop = threading.Event()
         self._closed = False
-        self._thread = threading.Thread(target=self._drain, name=f"recorder:{name}",
-                                        daemon=True)
+        self._thread = threading.Thread(target=self._drain, name=f"recorder:{name}", daemon=True)
         self._thread.start()
 
     # -- the hot path (caller's thread) ------------------------------------------------
@@ -114,8 +119,7 @@ class Recorder:
         if self._error is None:
             reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
             self._error = f"recording to {self._name} stopped: {reason}"
-            _log.error("%s (control continues; %d frames written)", self._error,
-                       self._written)
+            _log.error("%s (control continues; %d frames written)", self._error, self._written)
 
     def _drain(self) -> None:
         queue = self._queue
@@ -141,7 +145,8 @@ class Recorder:
                 continue
             try:
                 self._sink.on_message_received(
-                    make_message(arbitration_id, data, t_s, is_rx, self._channel))
+                    make_message(arbitration_id, data, t_s, is_rx, self._channel)
+                )
                 self._written += 1
             except (OSError, ValueError) as exc:
                 self._dropped_error += 1
@@ -158,12 +163,13 @@ class Recorder:
             self._fail(exc)
 
 
-def open_recorder(path: Path, channel: str = "can0",
-                  capacity: int = DEFAULT_CAPACITY) -> Recorder:
+def open_recorder(path: Path, channel: str = "can0", capacity: int = DEFAULT_CAPACITY) -> Recorder:
     """Start recording to ``path``; the format comes from its suffix (.log, .asc, .blf, + .gz).
 
-    Raises :class:`aebd.logs.LogError` (one-line message) if the file cannot be opened.
+    ``channel`` is the interface name written on every candump line (an empty name becomes
+    ``can0``, blanks become ``_``). Raises :class:`aebd.logs.LogError` (one-line message) if
+    the file cannot be opened.
     """
     path = Path(path)
-    return Recorder(open_writer(path, channel), channel=channel, name=str(path),
-                    capacity=capacity)
+    channel = "_".join(str(channel).split()) or "can0"  # one word: a candump -L field
+    return Recorder(open_writer(path, channel), channel=channel, name=str(path), capacity=capacity)

@@ -43,8 +43,10 @@ def open_writer(path: Path, channel: str = "can0") -> MessageSink:
     """Open python-can's writer for ``path``'s suffix; :class:`LogError` with one line if not."""
     fmt = log_format(path)
     if fmt not in WRITE_SUFFIXES:
-        raise LogError(f"{path}: cannot record to a {fmt or 'suffix-less'} file "
-                       f"(use one of {', '.join(WRITE_SUFFIXES)}, optionally + .gz)")
+        raise LogError(
+            f"{path}: cannot record to a {fmt or 'suffix-less'} file "
+            f"(use one of {', '.join(WRITE_SUFFIXES)}, optionally + .gz)"
+        )
     if fmt == ".blf" and path.suffix.lower() == ".gz":
         raise LogError(f"{path}: python-can cannot gzip a .blf file")
     try:
@@ -57,8 +59,9 @@ def open_writer(path: Path, channel: str = "can0") -> MessageSink:
     return writer
 
 
-def make_message(arbitration_id: int, data: bytes, t_s: float, is_rx: bool,
-                 channel: str) -> can.Message:
+def make_message(
+    arbitration_id: int, data: bytes, t_s: float, is_rx: bool, channel: str
+) -> can.Message:
     """The python-can message for one classic 11-bit frame."""
     return can.Message(
         timestamp=t_s,
@@ -79,12 +82,12 @@ class SyncWriter:
         self._channel = channel
 
     def rx(self, arbitration_id: int, data: bytes, t_s: float) -> None:
-        self._sink.on_message_received(make_message(arbitration_id, data, t_s, True,
-                                                    self._channel))
+        self._sink.on_message_received(make_message(arbitration_id, data, t_s, True, self._channel))
 
     def tx(self, arbitration_id: int, data: bytes, t_s: float) -> None:
-        self._sink.on_message_received(make_message(arbitration_id, data, t_s, False,
-                                                    self._channel))
+        self._sink.on_message_received(
+            make_message(arbitration_id, data, t_s, False, self._channel)
+        )
 
     def close(self) -> None:
         self._sink.stop()

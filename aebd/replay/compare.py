@@ -46,8 +46,10 @@ class Divergence:
     where: Where
 
     def describe(self) -> str:
-        return (f"first divergence at {self.where.describe()}: {self.message}.{self.signal} "
-                f"logged {self.logged}, replayed {self.replayed}")
+        return (
+            f"first divergence at {self.where.describe()}: {self.message}.{self.signal} "
+            f"logged {self.logged}, replayed {self.replayed}"
+        )
 
 
 @dataclass(frozen=True, slots=True)
@@ -73,13 +75,15 @@ class Comparison:
 
     def summary_lines(self) -> list[str]:
         lines = []
-        for name in sorted(set(self.compared) | set(self.unmatched_logged)
-                           | set(self.unmatched_replayed)):
+        for name in sorted(
+            set(self.compared) | set(self.unmatched_logged) | set(self.unmatched_replayed)
+        ):
             lines.append(
                 f"{name}: {self.compared.get(name, 0)} frames compared, "
                 f"{self.mismatched_frames.get(name, 0)} differ, "
                 f"{self.unmatched_logged.get(name, 0)} logged without replayed partner, "
-                f"{self.unmatched_replayed.get(name, 0)} replayed without logged partner")
+                f"{self.unmatched_replayed.get(name, 0)} replayed without logged partner"
+            )
         if self.repeated_logged:
             lines.append(f"{self.repeated_logged} repeated logged answers not compared again")
         if self.mismatches_by_signal:
@@ -97,8 +101,9 @@ class _Side:
 class Comparator:
     """Pairs logged and replayed output frames; see the module docstring."""
 
-    def __init__(self, dbc: Any, output_ids: frozenset[int],
-                 max_pending: int = MAX_PENDING) -> None:
+    def __init__(
+        self, dbc: Any, output_ids: frozenset[int], max_pending: int = MAX_PENDING
+    ) -> None:
         self._dbc = dbc  # cantools database, for signal-level reports
         self._names: dict[int, str] = {}
         for frame_id in output_ids:
@@ -140,6 +145,7 @@ class Comparator:
 
     def result(self) -> Comparison:
         """The comparison so far; frames still waiting for a partner count as unmatched."""
+
         def left(sides: dict[int, _Side]) -> dict[str, int]:
             out = {self._names[i]: s.unmatched + len(s.queue) for i, s in sides.items()}
             return {k: v for k, v in out.items() if v}
@@ -190,8 +196,9 @@ class Comparator:
             signal, log_value, rep_value = diffs[0]
             self._first = Divergence(name, signal, log_value, rep_value, where)
 
-    def _signal_diffs(self, arbitration_id: int, logged: bytes,
-                      replayed: bytes) -> list[tuple[str, str, str]]:
+    def _signal_diffs(
+        self, arbitration_id: int, logged: bytes, replayed: bytes
+    ) -> list[tuple[str, str, str]]:
         try:
             message = self._dbc.get_message_by_frame_id(arbitration_id)
             a = message.decode(logged, decode_choices=False, scaling=True)
@@ -201,8 +208,11 @@ class Comparator:
         order = [s.name for s in message.signals]
         # The meaningful signals first, CRC and COUNTER (which follow any change) last.
         order.sort(key=lambda n: n in ("CRC", "COUNTER"))
-        diffs = [(n, _show(message, n, a.get(n)), _show(message, n, b.get(n)))
-                 for n in order if a.get(n) != b.get(n)]
+        diffs = [
+            (n, _show(message, n, a.get(n)), _show(message, n, b.get(n)))
+            for n in order
+            if a.get(n) != b.get(n)
+        ]
         return diffs or [("payload", logged.hex().upper(), replayed.hex().upper())]
 
 

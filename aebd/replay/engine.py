@@ -111,9 +111,17 @@ def detect_clock(frames: Iterable[LogFrame]) -> ClockMode:
 class Replay:
     """One replay of one log through one :class:`Cycle`; call :meth:`run` once."""
 
-    def __init__(self, db: AebDatabase, cycle: Cycle, clock: ClockMode, *,
-                 status_period_cycles: int = 10, period_s: float = 0.002,
-                 out: FrameSink | None = None, comparator: Comparator | None = None) -> None:
+    def __init__(
+        self,
+        db: AebDatabase,
+        cycle: Cycle,
+        clock: ClockMode,
+        *,
+        status_period_cycles: int = 10,
+        period_s: float = 0.002,
+        out: FrameSink | None = None,
+        comparator: Comparator | None = None,
+    ) -> None:
         if clock not in CLOCK_MODES:
             raise ValueError(f"clock = {clock!r}: must be one of {', '.join(CLOCK_MODES)}")
         self._db = db
@@ -123,7 +131,8 @@ class Replay:
         self._out = out
         self._cmp = comparator
         self._known_inputs = frozenset(
-            i for i in db.by_id if i not in AEBD_OUTPUT_IDS and i != SIM_CLOCK_ID)
+            i for i in db.by_id if i not in AEBD_OUTPUT_IDS and i != SIM_CLOCK_ID
+        )
         self.stats = ReplayStats(clock)
 
     # -- shared pieces -----------------------------------------------------------------
@@ -146,8 +155,9 @@ class Replay:
     def _logged_output(self, frame: LogFrame, cycle: int, tick: int | None) -> None:
         self.stats.outputs_logged += 1
         if self._cmp is not None:
-            self._cmp.logged(frame.arbitration_id, frame.data,
-                             Where(cycle, frame.t_s, frame.line, tick))
+            self._cmp.logged(
+                frame.arbitration_id, frame.data, Where(cycle, frame.t_s, frame.line, tick)
+            )
 
     def _classify(self, frame: LogFrame) -> str:
         """``input``, ``output``, ``clock`` or ``skip`` (unknown id, counted)."""
@@ -164,8 +174,9 @@ class Replay:
             return "clock"
         stats.unknown_id_frames += 1
         if stats.unknown_id_frames == 1:
-            stats.note(f"line {frame.line}: id {fid:#05x} is not in the DBC; such frames "
-                       "are skipped")
+            stats.note(
+                f"line {frame.line}: id {fid:#05x} is not in the DBC; such frames are skipped"
+            )
         return "skip"
 
     def run(self, frames: Iterable[LogFrame]) -> ReplayStats:
@@ -201,16 +212,20 @@ class Replay:
                 msg = res.message
                 if not isinstance(msg, SimClock) or msg.period_us <= 0:
                     self.stats.bad_clock_frames += 1
-                    self.stats.note(f"line {frame.line}: unusable SIM_CLOCK "
-                                    f"({res.detail or 'period 0'}); skipped")
+                    self.stats.note(
+                        f"line {frame.line}: unusable SIM_CLOCK "
+                        f"({res.detail or 'period 0'}); skipped"
+                    )
                     continue
                 if msg.tick == last_tick:
                     self.stats.repeated_ticks += 1
                     continue
                 if last_tick is not None and msg.tick < last_tick:
                     self.stats.restarts += 1
-                    self.stats.note(f"line {frame.line}: SIM_CLOCK went back from tick "
-                                    f"{last_tick} to {msg.tick}: controller reset")
+                    self.stats.note(
+                        f"line {frame.line}: SIM_CLOCK went back from tick "
+                        f"{last_tick} to {msg.tick}: controller reset"
+                    )
                     self._cycle.reset()
                 now_s = lockstep_time_s(msg.tick, msg.period_us)
                 for p in pending:
@@ -269,8 +284,9 @@ class Replay:
                     self._cmp.replayed(f.arbitration_id, f.data, where)
             return
         if pending.status is not None:
-            self._cycle.overruns = status_overruns(self._db, pending.status.data,
-                                                   self._cycle.overruns)
+            self._cycle.overruns = status_overruns(
+                self._db, pending.status.data, self._cycle.overruns
+            )
         self._run_cycle(cmd.t_s, pending.status is not None, where)
 
     # -- fixed -------------------------------------------------------------------------

@@ -50,9 +50,16 @@ def _reader(path: Path, max_reported: int) -> LogReader:
     return open_log(path, max_reported)
 
 
-def replay_file(path: Path, config: AebdConfig, db: AebDatabase, *,
-                clock: ClockMode | None = None, out: Path | None = None,
-                compare: bool = False, max_reported: int = 5) -> ReplayOutcome:
+def replay_file(
+    path: Path,
+    config: AebdConfig,
+    db: AebDatabase,
+    *,
+    clock: ClockMode | None = None,
+    out: Path | None = None,
+    compare: bool = False,
+    max_reported: int = 5,
+) -> ReplayOutcome:
     """Replay ``path``; :class:`LogError` (one line) if the log is unusable.
 
     The clock is detected in a first streaming pass (which stops at the first SIM_CLOCK or
@@ -65,10 +72,15 @@ def replay_file(path: Path, config: AebdConfig, db: AebDatabase, *,
     comparator = Comparator(db.dbc, AEBD_OUTPUT_IDS) if compare else None
     writer = SyncWriter(open_writer(out)) if out is not None else None
     cycle = ControlCycle(config, db)
-    engine = Replay(db, cycle, clock,
-                    status_period_cycles=config.runtime.status_period_cycles,
-                    period_s=config.controller.algorithm.control_period_s,
-                    out=writer, comparator=comparator)
+    engine = Replay(
+        db,
+        cycle,
+        clock,
+        status_period_cycles=config.runtime.status_period_cycles,
+        period_s=config.controller.algorithm.control_period_s,
+        out=writer,
+        comparator=comparator,
+    )
     try:
         stats = engine.run(reader)
     finally:

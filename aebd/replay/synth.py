@@ -49,8 +49,9 @@ class SynthScenario:
     with_answers: bool = True  # False: only the simulator's frames (plain candump style)
 
 
-def synth_frames(db: AebDatabase, scenario: SynthScenario,
-                 config: AebdConfig | None = None) -> Iterator[LogFrame]:
+def synth_frames(
+    db: AebDatabase, scenario: SynthScenario, config: AebdConfig | None = None
+) -> Iterator[LogFrame]:
     """The log of the toy closed loop, frame by frame (``line`` numbers from 1)."""
     sc = scenario
     enc = Encoder(db)
@@ -62,12 +63,19 @@ def synth_frames(db: AebDatabase, scenario: SynthScenario,
         t_s = k * sc.period_us / 1e6
         ego_a = -sc.decel_per_mpa_mps2 * pressure if ego_v > 0.0 else 0.0
         sensors: list[Message] = [
-            RadarLead(lead_valid=0.0 < gap < 200.0, gap_m=min(max(gap, 0.0), 400.0),
-                      rel_speed_mps=max(-60.0, min(60.0, lead_v - ego_v)),
-                      rel_accel_mps2=max(-20.0, min(20.0, -ego_a))),
+            RadarLead(
+                lead_valid=0.0 < gap < 200.0,
+                gap_m=min(max(gap, 0.0), 400.0),
+                rel_speed_mps=max(-60.0, min(60.0, lead_v - ego_v)),
+                rel_accel_mps2=max(-20.0, min(20.0, -ego_a)),
+            ),
             WheelSpeeds(*(min(ego_v / sc.wheel_radius_m, 250.0),) * 4),
-            EgoMotion(speed_mps=ego_v, accel_mps2=ego_a, brake_pressure_mpa=min(pressure, 25.0),
-                      road_grade_pct=0.0),
+            EgoMotion(
+                speed_mps=ego_v,
+                accel_mps2=ego_a,
+                brake_pressure_mpa=min(pressure, 25.0),
+                road_grade_pct=0.0,
+            ),
         ]
         if k % 5 == 0:
             sensors.append(Powertrain(drive_torque_nm=0.0, accel_pedal_pct=0.0))

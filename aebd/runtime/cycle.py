@@ -39,6 +39,7 @@ from aebd.runtime.plausibility import PlausibilityFilter, implausibility
 #: AEB_STATUS.TTC_STAR: 25.5 means no collision predicted or at least 25.5 s (ICD).
 TTC_STAR_MAX_S = 25.5
 _IMPLAUSIBLE = int(FaultFlags.IMPLAUSIBLE)
+_INFO, _WARNING = 20, 30  # logging.INFO, logging.WARNING (no logging import in the glue)
 _STALE_BITS = 0x1F
 _FLAG_NAMES = {
     int(f): (f.name or "").lower() for f in FaultFlags if f is not FaultFlags.NONE
@@ -70,6 +71,11 @@ class StateChange:
     fault_flags: int
     detail: str = ""
 
+    @property
+    def severity(self) -> int:
+        """A :mod:`logging` level: WARNING for FAULT, INFO otherwise."""
+        return _WARNING if self.state is AebState.FAULT else _INFO
+
     def line(self) -> str:
         prev = self.previous.name if self.previous is not None else "START"
         ttc = "inf" if math.isinf(self.ttc_star_s) else f"{self.ttc_star_s:.2f}"
@@ -88,6 +94,11 @@ class FaultChange:
     previous: int
     flags: int
     detail: str = ""
+
+    @property
+    def severity(self) -> int:
+        """A :mod:`logging` level: WARNING when a bit is set, INFO when bits only clear."""
+        return _WARNING if self.flags & ~self.previous else _INFO
 
     def line(self) -> str:
         text = (f"faults {self.previous:#04x} -> {self.flags:#04x} at t={self.now_s:.6f} s: "
@@ -221,11 +232,14 @@ class ControlCycle:
         self.last_inputs = inputs
         self.fault_flags = flags
         self._cycles += 1
-        enc = self._encoder
-        frames = [enc.encode(AebBrakeCmd(
-            pressure_req_mpa=out.pressure_req_mpa if out.brake_req_active else 0.0,
-            brake_req_active=out.brake_req_active,
-            mode=int(out.mode),
+        active = out.brake_req_active
+        pressure_mpa = out.pressure_req_mpa if active else 0.0
+        mode = int(out.mode)
+        if not math.isfinite(pressure_mpa):  # never from a healthy core; never encode it
+            self._core_errors += 1
+            pressure_mpa, active, mode = 0.0, False, int(AebMode.NONE)
+        frames = [self._encoder.encode(AebBrakeCmd(
+            pressure_req_mpa=pressure_mpa, brake_req_active=active, mode=mode,
         ))]
         if send_status:
             frames.append(self._status(out, flags))

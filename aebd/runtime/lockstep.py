@@ -137,7 +137,7 @@ class BusClockServer:
         self.ticks_served += 1
         if cycle.has_events:
             for event in cycle.pop_events():
-                log.info("%s (tick %d)", event.line(), k)
+                log.log(event.severity, "%s (tick %d)", event.line(), k)
         return frames
 
     def _record_tx(self, frames: list[CanFrame], now_s: float) -> None:

@@ -125,7 +125,7 @@ class MonotonicLoop:
         self.cycles += 1
         if cycle.has_events:
             for event in cycle.pop_events():
-                log.info("%s", event.line())
+                log.log(event.severity, "%s", event.line())
         next_deadline = deadline_ns + period
         end = clock()
         if end >= next_deadline:

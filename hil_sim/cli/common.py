@@ -27,7 +27,7 @@ def add_timing_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--timeout", type=float, default=0.02, metavar="S",
                    help="lockstep: wait this long for an answer before re-sending SIM_CLOCK "
                    "(default 0.02)")
-    p.add_argument("--retries", type=int, default=10, metavar="N",
+    p.add_argument("--retries", type=int, default=25, metavar="N",
                    help="lockstep: SIM_CLOCK re-sends per tick before giving up (default 10)")
     p.add_argument("--startup-timeout", type=float, default=15.0, metavar="S",
                    help="wait this long for the controller's first answer (default 15)")

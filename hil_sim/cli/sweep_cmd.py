@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -17,9 +18,10 @@ from hil_sim.cli.common import (
     err,
 )
 from hil_sim.closed_loop import ClosedLoopError, read_aebd_config, run_closed_loop
+from hil_sim.daemon import merged_config
 from hil_sim.lockstep import LockstepOptions
 from hil_sim.scenario import ScenarioError, builtin_names, load_scenario
-from hil_sim.tables import paper_table, sweep_table
+from hil_sim.tables import baseline_table, paper_table, sweep_table
 
 
 def add_subparser(sub: Any) -> None:
@@ -31,6 +33,9 @@ def add_subparser(sub: Any) -> None:
     p.add_argument("--out", type=Path, default=Path("hil_sim_out"), metavar="DIR")
     p.add_argument("--markdown", action="store_true", help="print Markdown tables")
     p.add_argument("--plot", action="store_true", help="also write a figure per scenario")
+    p.add_argument("--compare-step", action="store_true",
+                   help="run the paper scenarios again with [algorithm] pressure_profile = "
+                   "\"step\" (the stiff baseline) and print the jerk comparison")
     add_timing_arguments(p)
     p.set_defaults(func=_run)
 
@@ -46,20 +51,29 @@ def _run(args: argparse.Namespace) -> int:
     opts = LockstepOptions(args.timeout, args.retries, args.startup_timeout)
     reports: list[dict[str, Any]] = []
     code = EXIT_OK
-    for sc in tqdm(scenarios, desc="sweep", unit="scenario", leave=False):
+    jobs = [(sc, cfg, "") for sc in scenarios]
+    if args.compare_step:
+        step_cfg = merged_config(cfg, {"algorithm": {"pressure_profile": "step"}})
+        jobs += [(sc, step_cfg, "step") for sc in scenarios if sc.name.startswith("paper_")]
+    baseline: dict[str, dict[str, Any]] = {}
+    for sc, job_cfg, tag in tqdm(jobs, desc="sweep", unit="run", leave=False):
         try:
-            res = run_closed_loop(sc, args.out, cfg, options=opts, plot=args.plot)
+            res = run_closed_loop(sc, args.out, job_cfg, options=opts, plot=args.plot, tag=tag)
         except ClosedLoopError as e:
-            err(f"{sc.name}: {e}")
+            tqdm.write(f"hil_sim: {sc.name}: {e}", file=sys.stderr)
             code = EXIT_FAIL
             continue
         if res.result is None:
             code = EXIT_FAIL
             continue
         rep = res.result.report
+        if tag:
+            baseline[sc.name] = rep
+            continue
         reports.append(rep)
         if rep["error"] or res.daemon_problem:
-            err(f"{sc.name}: {rep['error'] or res.daemon_problem}")
+            tqdm.write(f"hil_sim: {sc.name}: {rep['error'] or res.daemon_problem}",
+                       file=sys.stderr)
             code = EXIT_FAIL
         elif not rep["expectations_met"] and code == EXIT_OK:
             code = EXIT_EXPECT
@@ -72,6 +86,10 @@ def _run(args: argparse.Namespace) -> int:
     if paper:
         print()
         print(paper)
+    pairs = [(r, baseline[r["scenario"]]) for r in reports if r["scenario"] in baseline]
+    if pairs:
+        print()
+        print(baseline_table(pairs, args.markdown))
     print()
     print(f"reports: {args.out}/")
     return code

@@ -12,11 +12,15 @@ override: accelerator (time, %), brake pedal (time, MPa; > 0 means pressed), AEB
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
+from typing import TypeVar
 
 from aebd.core.params import VehicleParams
 from aebd.physics import drag_force_n, rolling_resistance_force_n
+
+_V = TypeVar("_V", float, bool)
 
 
 @dataclass(frozen=True, slots=True)
@@ -65,13 +69,13 @@ class DriverInputs:
     road_grade_pct: float = 0.0
 
 
-def _latest(events: tuple[tuple[float, float], ...], t_s: float) -> float | None:
-    value: float | None = None
+def _latest(events: tuple[tuple[float, _V], ...], t_s: float) -> _V | None:
+    """The value of the last event at or before ``t_s`` (events in time order)."""
+    value: _V | None = None
     for t_e, v in events:
-        if t_e <= t_s:
-            value = v
-        else:
+        if t_e > t_s:
             break
+        value = v
     return value
 
 
@@ -90,7 +94,9 @@ def initial_state(params: DriverParams, vehicle: VehicleParams,
                        aeb_switch_on=params.aeb_switch_initial)
 
 
+@functools.lru_cache(maxsize=64)
 def _feedforward_nm(speed_mps: float, vehicle: VehicleParams, grade_pct: float) -> float:
+    """Wheel torque balancing drag, rolling resistance and grade at ``speed_mps`` (cached)."""
     grade_n = vehicle.mass_kg * vehicle.gravity_mps2 * math.sin(math.atan(grade_pct / 100.0))
     force = drag_force_n(speed_mps, vehicle) + rolling_resistance_force_n(
         speed_mps, vehicle, grade_pct) + grade_n
@@ -123,6 +129,6 @@ def step(state: DriverState, inputs: DriverInputs, dt_s: float, params: DriverPa
         pedal = 100.0 * torque / limit
     brake = _latest(params.brake_events, t)
     brake_mpa = max(brake, 0.0) if brake is not None else 0.0
-    switch = _latest(tuple((te, float(on)) for te, on in params.aeb_switch_events), t)
-    switch_on = params.aeb_switch_initial if switch is None else switch > 0.5
+    switch = _latest(params.aeb_switch_events, t)
+    switch_on = params.aeb_switch_initial if switch is None else switch
     return DriverState(integral, first, torque, pedal, brake_mpa > 0.0, brake_mpa, switch_on)

@@ -128,6 +128,13 @@ PARTIAL = (
     LeadPhase(1.0, 2.55, 90.0 * KMH),
     LeadPhase(5.5, 2.25, 80.0 * KMH),
 )
+#: The same with the lead's deceleration building up at 10 m/s^3 (as hil_sim's lead model).
+PARTIAL_JERK = (
+    LeadPhase(1.0, 2.55, 90.0 * KMH, 2.55 / 10.0),
+    LeadPhase(5.5, 2.25, 80.0 * KMH, 2.25 / 10.0),
+)
+#: hil_sim's paper_full: -8 m/s^2 reached at 40 m/s^3, braking to a stop.
+FULL_JERK = (LeadPhase(0.5, 8.0, 0.0, 0.2),)
 #: "Sudden braking": the lead's brakes build up in two stages, 2 m/s^2 for 0.1 s then
 #: 8 m/s^2 (a pure 8 m/s^2 step is recovered by partial braking alone, see docs).
 FULL = (LeadPhase(0.3, 2.0, 50.0 * KMH), LeadPhase(0.4, 8.0, 50.0 * KMH))

@@ -137,8 +137,8 @@ def test_fit_of_a_ramp_in_progress_holds_its_current_level() -> None:
     fit = fit_lead(_history(times, accels), times[-1], -12.0, 5.0, 0.0)
     assert fit.accel_mps2(0.0) == pytest.approx(accels[-1], abs=1e-9)
     assert fit.accel_mps2(0.5) == pytest.approx(accels[-1], abs=1e-9)
-    unbounded = LeadExtrapolation(fit.b0, fit.b1, fit.b2, -12.0, 5.0)
-    assert unbounded.accel_mps2(0.5) == pytest.approx(-6.98, abs=1e-6)  # the paper's literal
+    literal = fit_lead(_history(times, accels), times[-1], -12.0, 5.0, 0.0, bounded=False)
+    assert literal.accel_mps2(0.5) == pytest.approx(-6.98, abs=1e-6)  # the paper's literal
 
 
 def test_fit_lower_orders_with_few_samples() -> None:
@@ -166,3 +166,11 @@ def test_history_window_and_new_samples_only() -> None:
     slow = _history([0.05 * k for k in range(20)], [float(k) for k in range(20)], window=0.2)
     assert len(slow.times_s) == 5  # 20 Hz radar: 0.2 s holds five samples
     assert math.isclose(slow.accels_mps2[-1], 19.0)
+
+
+def test_stopped_lead_can_start_again() -> None:
+    lead = LeadExtrapolation(1.5, 0.0, 0.0, -12.0, 5.0)
+    ttc = _profile(10.0, -3.0, -1.0, -1.0)
+    plan = plan_ego(ttc, 10.0, -3.0, 0.0, lead, 50)
+    assert plan.lead_speed_mps[0] == 0.0
+    assert plan.lead_speed_mps[-1] == pytest.approx(1.5 * 0.5, rel=1e-12)

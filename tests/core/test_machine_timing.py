@@ -91,6 +91,20 @@ def test_full_exit_into_recovery_continues_from_full_pressure() -> None:
     )
 
 
+def test_full_ends_at_standstill_when_nothing_closes_in() -> None:
+    r = Runner()
+    r.tick(EMERG)
+    # Both vehicles stopped 5 m apart: the relative speed is 0 and can never become > 0.
+    stopped = replace(mk(0.0, gap=5.0), ego_speed_mps=0.0, wheel_speeds_radps=(0.0,) * 4)
+    out = r.tick(stopped)
+    assert out.state == S.STANDBY and out.reason == "standstill" and out.pressure_req_mpa == 0.0
+    # Still rolling at 0.5 m/s behind a stopped lead: FULL holds.
+    r = Runner()
+    r.tick(EMERG)
+    crawling = replace(mk(-0.5, gap=5.0), ego_speed_mps=0.5, wheel_speeds_radps=(1.4,) * 4)
+    assert r.tick(crawling).state == S.FULL
+
+
 def test_full_with_lead_decelerating_stays_full_when_ttc_below_emerg() -> None:
     r = Runner()
     r.tick(EMERG)

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import functools
 import itertools
 from dataclasses import replace
 
 import pytest
-from openloop import FULL, KMH, PARTIAL, Trace, run, segments
+from openloop import FULL, FULL_JERK, KMH, PARTIAL, PARTIAL_JERK, Trace, run, segments
 
+import aebd.core.machine
 from aebd.core import AebState, AlgorithmParams, ControllerParams
+from aebd.core.lead import fit_lead
 
 PARAMS = ControllerParams()
 
@@ -109,3 +112,37 @@ def test_quantised_sensors_give_the_same_zone_sequence(partial: Trace) -> None:
     p_exact = max(o.pressure_req_mpa for o in partial.outputs)
     p_noisy = max(o.pressure_req_mpa for o in quantised.outputs)
     assert p_noisy == pytest.approx(p_exact, rel=0.1)
+
+
+def _peak_decel(trace: Trace) -> float:
+    return -min(trace.ego_accel_mps2)
+
+
+def test_bounded_lead_extrapolation_keeps_partial_braking_gentle(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Lead deceleration building up at 10 m/s^3: the paper's literal quadratic extrapolation
+    predicts the ramp to go on for the whole plan and brakes the ego at up to 1 g for a lead
+    at 2.55 m/s^2; bounded by the observed accelerations the ego stays below the lead."""
+    bounded = run(PARAMS, 110 * KMH, 50.0, PARTIAL_JERK, 10.0)
+    assert _peak_decel(bounded) < 2.55
+    assert "FULL" not in _names(bounded)
+    literal_fit = functools.partial(fit_lead, bounded=False)
+    monkeypatch.setattr(aebd.core.machine, "fit_lead", literal_fit)
+    literal = run(PARAMS, 110 * KMH, 50.0, PARTIAL_JERK, 10.0)
+    assert _peak_decel(literal) > 2.0 * _peak_decel(bounded)
+
+
+def test_sudden_braking_to_a_stop_is_caught_by_full_braking() -> None:
+    """hil_sim's paper_full lead (-8 m/s^2 at 40 m/s^3, to a stop): partial, then FULL held
+    until both stand, then released (standstill)."""
+    trace = run(PARAMS, 110 * KMH, 20.0, FULL_JERK, 7.0)
+    names = _names(trace)
+    assert names[:3] == ["STANDBY", "PARTIAL_RECOVERY", "FULL"]
+    assert min(trace.gap_m) > 5.0
+    exit_i = next(
+        i
+        for i in range(1, len(trace.outputs))
+        if trace.outputs[i - 1].state == AebState.FULL and trace.outputs[i].state != AebState.FULL
+    )
+    assert trace.outputs[exit_i].reason in ("rel_speed>0", "standstill")

@@ -36,10 +36,14 @@ def synth_log(tmp_path_factory: pytest.TempPathFactory, db: AebDatabase) -> Path
 def make_log(tmp_path: Path, db: AebDatabase) -> Callable[..., Path]:
     """``make_log(name, keep=..., **scenario)``: a synthetic log filtered by ``keep``."""
 
-    def make(name: str, keep: Callable[[LogFrame], bool] = lambda f: True,
-             **scenario: object) -> Path:
-        frames = (f for f in synth_frames(db, SynthScenario(**scenario))  # type: ignore[arg-type]
-                  if keep(f))
+    def make(
+        name: str, keep: Callable[[LogFrame], bool] = lambda f: True, **scenario: object
+    ) -> Path:
+        frames = (
+            f
+            for f in synth_frames(db, SynthScenario(**scenario))  # type: ignore[arg-type]
+            if keep(f)
+        )
         return write_log(tmp_path / name, frames)
 
     return make

@@ -23,7 +23,8 @@ def test_match_is_exit_0(capsys: pytest.CaptureFixture[str], synth_log: Path) ->
 
 
 def test_changed_config_is_exit_1_naming_tick_and_signal(
-        capsys: pytest.CaptureFixture[str], synth_log: Path, tmp_path: Path) -> None:
+    capsys: pytest.CaptureFixture[str], synth_log: Path, tmp_path: Path
+) -> None:
     config = tmp_path / "aebd.toml"
     config.write_text("[algorithm]\nttc_brake_s = 4.5\n")
     code, out, _ = _run(capsys, str(synth_log), "--compare", "--config", str(config))
@@ -35,8 +36,9 @@ def test_changed_config_is_exit_1_naming_tick_and_signal(
     assert "mismatches per signal:" in out
 
 
-def test_without_compare_replays_and_writes_out(capsys: pytest.CaptureFixture[str],
-                                                synth_log: Path, tmp_path: Path) -> None:
+def test_without_compare_replays_and_writes_out(
+    capsys: pytest.CaptureFixture[str], synth_log: Path, tmp_path: Path
+) -> None:
     out_log = tmp_path / "replayed.log"
     code, _, err = _run(capsys, str(synth_log), "--out", str(out_log))
     assert code == 0, err
@@ -51,8 +53,9 @@ def test_without_compare_replays_and_writes_out(capsys: pytest.CaptureFixture[st
         ("not a log\nat all\n", "no usable frames in 2 lines (first problem: "),
     ],
 )
-def test_bad_logs_are_exit_2_with_one_line(capsys: pytest.CaptureFixture[str], tmp_path: Path,
-                                           content: str | None, message: str) -> None:
+def test_bad_logs_are_exit_2_with_one_line(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, content: str | None, message: str
+) -> None:
     path = tmp_path / "bad.log"
     if content is not None:
         path.write_text(content)
@@ -62,8 +65,9 @@ def test_bad_logs_are_exit_2_with_one_line(capsys: pytest.CaptureFixture[str], t
     assert err.count("\n") == 1 and "Traceback" not in err + out
 
 
-def test_bad_arguments_are_exit_2(capsys: pytest.CaptureFixture[str], synth_log: Path,
-                                  tmp_path: Path) -> None:
+def test_bad_arguments_are_exit_2(
+    capsys: pytest.CaptureFixture[str], synth_log: Path, tmp_path: Path
+) -> None:
     assert _run(capsys, str(synth_log), "--clock", "sundial")[0] == 2
     bad_config = tmp_path / "bad.toml"
     bad_config.write_text("[algorithm]\nttc_brake_s = 'soon'\n")
@@ -75,8 +79,7 @@ def test_bad_arguments_are_exit_2(capsys: pytest.CaptureFixture[str], synth_log:
     assert code == 2 and "is the log being replayed" in err
 
 
-def test_nothing_to_compare_is_exit_2(capsys: pytest.CaptureFixture[str],
-                                      tmp_path: Path) -> None:
+def test_nothing_to_compare_is_exit_2(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     path = tmp_path / "inputs.log"
     path.write_text("(0.000000) can0 120#4E10C40900000000\n(0.002000) can0 130#42306C86CDB01936\n")
     code, out, err = _run(capsys, str(path), "--compare")
@@ -84,8 +87,9 @@ def test_nothing_to_compare_is_exit_2(capsys: pytest.CaptureFixture[str],
     assert "clock fixed" in out
 
 
-def test_bad_lines_are_reported_and_skipped(capsys: pytest.CaptureFixture[str],
-                                            synth_log: Path, tmp_path: Path) -> None:
+def test_bad_lines_are_reported_and_skipped(
+    capsys: pytest.CaptureFixture[str], synth_log: Path, tmp_path: Path
+) -> None:
     lines = synth_log.read_text().splitlines(keepends=True)
     lines.insert(100, "garbage line\n")
     stamp = lines[199].split()[0]

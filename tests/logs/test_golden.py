@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -51,9 +52,9 @@ def test_golden_log_replays_bit_for_bit(db: AebDatabase, name: str) -> None:
     assert outcome.skipped == 0 and outcome.stats.unknown_id_frames == 0
 
 
-def _with(**algorithm: object) -> AebdConfig:
-    return replace(AebdConfig(), controller=ControllerParams(
-        algorithm=AlgorithmParams(**algorithm)))  # type: ignore[arg-type]
+def _with(**algorithm: Any) -> AebdConfig:
+    changed = replace(AlgorithmParams(), **algorithm)
+    return replace(AebdConfig(), controller=ControllerParams(algorithm=changed))
 
 
 @pytest.mark.parametrize(
@@ -64,7 +65,8 @@ def _with(**algorithm: object) -> AebdConfig:
     ],
 )
 def test_a_behaviour_change_diverges_with_tick_and_signal(
-        db: AebDatabase, name: str, change: dict[str, float], message: str | None) -> None:
+    db: AebDatabase, name: str, change: dict[str, float], message: str | None
+) -> None:
     baseline = replay_file(DATA / f"{name}.log.gz", AebdConfig(), db, compare=True).comparison
     assert baseline is not None and baseline.matches
     cmp = replay_file(DATA / f"{name}.log.gz", _with(**change), db, compare=True).comparison

@@ -102,8 +102,9 @@ def test_overlong_line_is_skipped_without_reading_it_whole(tmp_path: Path) -> No
 
 
 def test_gzip_and_truncated_gzip(tmp_path: Path) -> None:
-    text = "".join(f"({k * 0.002:.6f}) can0 120#00112233445566{k % 100:02d}\n"
-                   for k in range(20000))
+    text = "".join(
+        f"({k * 0.002:.6f}) can0 120#00112233445566{k % 100:02d}\n" for k in range(20000)
+    )
     path = tmp_path / "run.log.gz"
     path.write_bytes(gzip.compress(text.encode()))
     assert sum(1 for _ in open_log(path)) == 20000
@@ -123,8 +124,9 @@ def test_gzip_and_truncated_gzip(tmp_path: Path) -> None:
         ("missing.log", None, "no such file"),
     ],
 )
-def test_unusable_files_are_one_line_errors(tmp_path: Path, name: str, content: bytes | None,
-                                            message: str) -> None:
+def test_unusable_files_are_one_line_errors(
+    tmp_path: Path, name: str, content: bytes | None, message: str
+) -> None:
     path = tmp_path / name
     if content is not None:
         path.write_bytes(content)
@@ -163,8 +165,10 @@ def test_garbage_blf_stops_with_a_message(tmp_path: Path) -> None:
 
 
 def _lines(start: int, n: int) -> list[str]:
-    return [f"({k * 0.0004:.6f}) can0 {0x120 + 0x10 * (k % 5):03X}#C3106419{k % 65536:04X}0000\n"
-            for k in range(start, start + n)]
+    return [
+        f"({k * 0.0004:.6f}) can0 {0x120 + 0x10 * (k % 5):03X}#C3106419{k % 65536:04X}0000\n"
+        for k in range(start, start + n)
+    ]
 
 
 @pytest.mark.slow
@@ -212,8 +216,13 @@ print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
 
 
 def _child_rss_kb(lines: int) -> int:
-    proc = subprocess.run([sys.executable, "-c", _STREAM_CHILD, str(lines)],
-                          capture_output=True, text=True, check=False, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-c", _STREAM_CHILD, str(lines)],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=120,
+    )
     assert proc.returncode == 0, proc.stderr
     return int(proc.stdout.strip())
 

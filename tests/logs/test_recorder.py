@@ -111,7 +111,8 @@ class _FullDisk:
 
 
 def test_disk_full_is_reported_once_and_recording_never_raises(
-        caplog: pytest.LogCaptureFixture) -> None:
+    caplog: pytest.LogCaptureFixture,
+) -> None:
     sink = _FullDisk(good=3)
     with caplog.at_level(logging.ERROR, logger="aebd.logs"):
         rec = Recorder(sink, name="run.log", capacity=1000)
@@ -135,3 +136,15 @@ def test_close_is_idempotent_and_context_manager_closes(tmp_path: Path) -> None:
     rec.tx(0x200, b"\x22" * 8, 0.6)  # after close: not written, counted
     assert rec.dropped == 1
     assert path.read_text() == "(0.500000) can0 120#1111111111111111 R\n"
+
+
+@pytest.mark.parametrize(
+    ("channel", "written"),
+    [("", "can0"), ("vcan0", "vcan0"), ("239.74.163.2", "239.74.163.2"), ("my bus", "my_bus")],
+)
+def test_channel_name_is_one_candump_field(tmp_path: Path, channel: str, written: str) -> None:
+    path = tmp_path / "run.log"
+    with open_recorder(path, channel=channel) as rec:
+        rec.rx(0x120, b"\x11" * 8, 0.5)
+    assert path.read_text() == f"(0.500000) {written} 120#1111111111111111 R\n"
+    assert len(list(open_log(path))) == 1

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -17,9 +18,9 @@ from aebd.replay.engine import Replay, detect_clock
 from aebd.replay.runner import replay_file
 
 
-def _config(**algorithm: float) -> AebdConfig:
-    return replace(AebdConfig(), controller=ControllerParams(
-        algorithm=AlgorithmParams(**algorithm)))  # type: ignore[arg-type]
+def _config(**algorithm: Any) -> AebdConfig:
+    changed = replace(AlgorithmParams(), **algorithm)
+    return replace(AebdConfig(), controller=ControllerParams(algorithm=changed))
 
 
 def _states(db: AebDatabase, path: Path) -> set[int]:
@@ -38,7 +39,8 @@ def test_synthetic_log_exercises_several_states(db: AebDatabase, synth_log: Path
 
 
 def test_lockstep_replay_reproduces_every_output_bit_for_bit(
-        db: AebDatabase, synth_log: Path) -> None:
+    db: AebDatabase, synth_log: Path
+) -> None:
     outcome = replay_file(synth_log, AebdConfig(), db, compare=True)
     cmp = outcome.comparison
     assert outcome.stats.clock == "lockstep" and outcome.stats.cycles == 3000
@@ -48,7 +50,8 @@ def test_lockstep_replay_reproduces_every_output_bit_for_bit(
 
 
 def test_behaviour_change_is_a_divergence_with_tick_and_signal(
-        db: AebDatabase, synth_log: Path) -> None:
+    db: AebDatabase, synth_log: Path
+) -> None:
     outcome = replay_file(synth_log, _config(ttc_brake_s=4.5), db, compare=True)
     cmp = outcome.comparison
     assert cmp is not None and not cmp.matches and cmp.first is not None
@@ -62,8 +65,9 @@ def test_behaviour_change_is_a_divergence_with_tick_and_signal(
     assert any(k.startswith(first.message) for k in cmp.mismatches_by_signal)
 
 
-def test_divergence_is_found_at_the_first_changed_tick(db: AebDatabase, tmp_path: Path,
-                                                       synth_log: Path) -> None:
+def test_divergence_is_found_at_the_first_changed_tick(
+    db: AebDatabase, tmp_path: Path, synth_log: Path
+) -> None:
     """Corrupt one logged command: the comparison names exactly that tick and line."""
     lines = synth_log.read_text().splitlines(keepends=True)
     cmd_lines = [i for i, line in enumerate(lines) if " 200#" in line]
@@ -80,12 +84,14 @@ def test_divergence_is_found_at_the_first_changed_tick(db: AebDatabase, tmp_path
     assert cmp.mismatched_frames == {"AEB_BRAKE_CMD": 1}
 
 
-def test_repeated_sim_clock_runs_no_second_cycle(db: AebDatabase, tmp_path: Path,
-                                                 synth_log: Path) -> None:
+def test_repeated_sim_clock_runs_no_second_cycle(
+    db: AebDatabase, tmp_path: Path, synth_log: Path
+) -> None:
     """Repeat SIM_CLOCK 500 and its answers (a lost answer): same result, counted."""
     lines = synth_log.read_text().splitlines(keepends=True)
-    clock_500 = next(i for i, line in enumerate(lines)
-                     if " 7F0#F4010000" in line)  # SIM_TICK 500 little endian
+    clock_500 = next(
+        i for i, line in enumerate(lines) if " 7F0#F4010000" in line
+    )  # SIM_TICK 500 little endian
     end = clock_500 + 1
     while " 200#" in lines[end] or " 210#" in lines[end]:
         end += 1
@@ -99,7 +105,8 @@ def test_repeated_sim_clock_runs_no_second_cycle(db: AebDatabase, tmp_path: Path
 
 
 def test_outputs_clock_when_the_log_has_no_sim_clock(
-        db: AebDatabase, make_log: Callable[..., Path]) -> None:
+    db: AebDatabase, make_log: Callable[..., Path]
+) -> None:
     """A monotonic-clock aebd log: cycles at the logged commands' times reproduce them."""
     path = make_log("mono.log", keep=lambda f: f.arbitration_id != 0x7F0, ticks=2000)
     assert detect_clock(open_log(path)) == "outputs"
@@ -111,10 +118,15 @@ def test_outputs_clock_when_the_log_has_no_sim_clock(
 
 
 def test_fixed_clock_on_plain_candump_and_out_log(
-        db: AebDatabase, make_log: Callable[..., Path], tmp_path: Path) -> None:
+    db: AebDatabase, make_log: Callable[..., Path], tmp_path: Path
+) -> None:
     """Inputs only: a cycle every 2 ms from the first frame; --out is itself replayable."""
-    plain = make_log("plain.log", keep=lambda f: f.arbitration_id not in (0x7F0, 0x200, 0x210),
-                     ticks=1000, with_answers=False)
+    plain = make_log(
+        "plain.log",
+        keep=lambda f: f.arbitration_id not in (0x7F0, 0x200, 0x210),
+        ticks=1000,
+        with_answers=False,
+    )
     assert detect_clock(open_log(plain)) == "fixed"
     out = tmp_path / "out.log"
     outcome = replay_file(plain, AebdConfig(), db, out=out, compare=True)
@@ -143,6 +155,13 @@ class _Recording:
         self.calls.append(("run", now_s, send_status))
         return [CanFrame(0x200, bytes(8))]
 
+    def reset(self) -> None:
+        self.calls.append(("reset", 0.0, 0))
+
+    def shutdown_frames(self) -> list[CanFrame]:
+        self.calls.append(("shutdown", 0.0, 0))
+        return [CanFrame(0x200, bytes(8))]
+
 
 def _f(t_s: float, fid: int, data: bytes = bytes(8), line: int = 0) -> LogFrame:
     return LogFrame(t_s, fid, data, line, None)
@@ -150,14 +169,24 @@ def _f(t_s: float, fid: int, data: bytes = bytes(8), line: int = 0) -> LogFrame:
 
 def test_fixed_clock_schedule(db: AebDatabase) -> None:
     cycle = _Recording()
-    frames = [_f(10.0, 0x120), _f(10.001, 0x130), _f(10.002, 0x140), _f(10.0065, 0x120),
-              _f(10.007, 0x999)]
+    frames = [
+        _f(10.0, 0x120),
+        _f(10.001, 0x130),
+        _f(10.002, 0x140),
+        _f(10.0065, 0x120),
+        _f(10.007, 0x999),
+    ]
     stats = Replay(db, cycle, "fixed").run(frames)
     assert cycle.calls == [
-        ("frame", 10.0, 0x120), ("run", 10.0, True),
-        ("frame", 10.001, 0x130), ("frame", 10.002, 0x140), ("run", 10.002, False),
-        ("run", 10.0 + 2 * 0.002, False), ("run", 10.0 + 3 * 0.002, False),
-        ("frame", 10.0065, 0x120), ("run", 10.0 + 4 * 0.002, False),
+        ("frame", 10.0, 0x120),
+        ("run", 10.0, True),
+        ("frame", 10.001, 0x130),
+        ("frame", 10.002, 0x140),
+        ("run", 10.002, False),
+        ("run", 10.0 + 2 * 0.002, False),
+        ("run", 10.0 + 3 * 0.002, False),
+        ("frame", 10.0065, 0x120),
+        ("run", 10.0 + 4 * 0.002, False),
     ]
     assert stats.unknown_id_frames == 1 and "0x999" in stats.notes[0]
 
@@ -171,13 +200,29 @@ def test_lockstep_schedule_feeds_frames_at_their_tick(db: AebDatabase) -> None:
         return _f(99.0, 0x7F0, enc.encode(SimClock(tick=k, period_us=2000)).data)
 
     cycle = _Recording()
-    frames = [_f(0.0, 0x120), clock(10), _f(0.0, 0x200), _f(0.1, 0x130), clock(10),
-              clock(11), clock(13)]
+    frames = [
+        _f(0.0, 0x120),
+        clock(10),
+        _f(0.0, 0x200),
+        _f(0.1, 0x130),
+        clock(10),
+        clock(11),
+        clock(13),
+        _f(0.2, 0x140),
+        clock(2),
+    ]
     stats = Replay(db, cycle, "lockstep").run(frames)
-    assert cycle.calls == [("frame", 0.02, 0x120), ("run", 0.02, True),
-                           ("frame", 0.022, 0x130), ("run", 0.022, False),
-                           ("run", 0.026, False)]
-    assert stats.repeated_ticks == 1 and stats.outputs_logged == 1
+    assert cycle.calls == [
+        ("frame", 0.02, 0x120),
+        ("run", 0.02, True),
+        ("frame", 0.022, 0x130),
+        ("run", 0.022, False),
+        ("run", 0.026, False),
+        ("reset", 0.0, 0),
+        ("frame", 0.004, 0x140),
+        ("run", 0.004, False),
+    ]
+    assert stats.repeated_ticks == 1 and stats.outputs_logged == 1 and stats.restarts == 1
 
 
 def test_comparator_pairs_late_answers_and_counts_unmatched(db: AebDatabase) -> None:
@@ -196,19 +241,40 @@ def test_comparator_pairs_late_answers_and_counts_unmatched(db: AebDatabase) -> 
     assert result.unmatched_logged == {"AEB_STATUS": 1} and result.repeated_logged == 1
 
 
-def test_tx_marked_frames_are_never_fed_as_inputs(db: AebDatabase) -> None:
+def test_outputs_clock_schedule(db: AebDatabase) -> None:
+    """Outputs are never fed; a repeated command runs no cycle; a last quiet command is the
+    daemon's shutdown, not a cycle."""
     cycle = _Recording()
-    Replay(db, cycle, "outputs").run([_f(1.0, 0x120), _f(1.002, 0x200), _f(1.002, 0x210),
-                                      _f(1.003, 0x130), _f(1.004, 0x200)])
-    assert [c for c in cycle.calls if c[0] == "frame"] == [("frame", 1.0, 0x120),
-                                                           ("frame", 1.003, 0x130)]
-    assert [c for c in cycle.calls if c[0] == "run"] == [("run", 1.002, True),
-                                                         ("run", 1.004, False)]
+    a, b, c = bytes([1] * 8), bytes([2] * 8), bytes([3] * 8)
+    stats = Replay(db, cycle, "outputs").run(
+        [
+            _f(1.0, 0x120),
+            _f(1.002, 0x200, a),
+            _f(1.002, 0x210),
+            _f(1.003, 0x130),
+            _f(1.004, 0x200, b),
+            _f(1.004, 0x200, b),  # a repeated answer
+            _f(1.005, 0x140),
+            _f(1.006, 0x200, c),
+            _f(1.006, 0x200, a),
+        ]
+    )  # last words
+    assert cycle.calls == [
+        ("frame", 1.0, 0x120),
+        ("run", 1.002, True),
+        ("frame", 1.003, 0x130),
+        ("run", 1.004, False),
+        ("frame", 1.005, 0x140),
+        ("run", 1.006, False),
+        ("shutdown", 0.0, 0),
+    ]
+    assert stats.repeated_ticks == 1 and stats.shutdown_frames == 1
 
 
 @pytest.mark.parametrize("suffix", [".asc", ".blf", ".log.gz"])
-def test_other_formats_replay_the_same(db: AebDatabase, make_log: Callable[..., Path],
-                                       suffix: str) -> None:
+def test_other_formats_replay_the_same(
+    db: AebDatabase, make_log: Callable[..., Path], suffix: str
+) -> None:
     path = make_log(f"run{suffix}", ticks=600)
     cmp = replay_file(path, AebdConfig(), db, compare=True).comparison
     assert cmp is not None and cmp.matches and cmp.compared["AEB_BRAKE_CMD"] == 600

@@ -176,3 +176,46 @@ def test_loop_runs_and_stops_with_a_last_zero_command() -> None:
     finally:
         bus.shutdown()
         peer.shutdown()
+
+
+def test_a_misbehaving_core_never_stops_the_cycle(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    import aebd.runtime.cycle as cycle_mod
+    from aebd.core.types import AebMode, AebState, Outputs
+
+    cycle = ControlCycle(AebdConfig(), DB)
+
+    def nan_core(params, state, inputs, now_s):  # type: ignore[no-untyped-def]
+        return state, Outputs(math.nan, True, AebMode.FULL, AebState.FULL, math.nan, True, "x")
+
+    monkeypatch.setattr(cycle_mod, "step", nan_core)
+    frames = cycle.run(0.0, True)
+    assert decode(DB, 0x200, frames[0].data).message == AebBrakeCmd(0.0, False, 0)
+
+    def raising_core(params, state, inputs, now_s):  # type: ignore[no-untyped-def]
+        raise ZeroDivisionError
+
+    monkeypatch.setattr(cycle_mod, "step", raising_core)
+    frames = cycle.run(0.002, True)
+    assert decode(DB, 0x200, frames[0].data).message == AebBrakeCmd(0.0, False, 0)
+    st = decode(DB, 0x210, frames[1].data).message
+    assert isinstance(st, AebStatus) and st.state == AebState.FAULT
+    assert cycle.counters().core_errors == 2
+
+
+def test_reconfigure_takes_controller_params_and_flags_restart_only_settings() -> None:
+    from dataclasses import replace
+
+    from aebd.config import BusConfig, InputsConfig, parse_config
+
+    cycle = ControlCycle(AebdConfig(), DB)
+    new = parse_config({"algorithm": {"ttc_brake_s": 4.0, "ttc_fcw_s": 5.0},
+                        "plausibility": {"speed_margin_mps": 3.0}})
+    assert cycle.reconfigure(new) == []
+    assert cycle.config.controller.algorithm.ttc_brake_s == 4.0
+    assert cycle.config.plausibility.speed_margin_mps == 3.0
+    moved = replace(new, bus=BusConfig(interface="socketcan", channel="can1"),
+                    inputs=InputsConfig(radar_period_s=0.05))
+    notes = cycle.reconfigure(moved)
+    assert len(notes) == 2 and all("restart" in n for n in notes)
+    assert cycle.config.inputs == InputsConfig()  # the monitor keeps its radar period
+    assert cycle.monitor.timeout_s(RadarLead) == 0.02

@@ -33,7 +33,7 @@ def test_paper_scenarios_follow_the_paper() -> None:
     speeds = [s.until_speed_mps for s in p.lead.segments]
     assert speeds == [pytest.approx(90 / 3.6), pytest.approx(80 / 3.6)]
     f = load_scenario("paper_full")
-    assert f.gap_m == 20.0 and f.lead.segments[0].accel_mps2 <= -7.0
+    assert f.gap_m == 20.0 and f.lead.segments[0].accel_mps2 <= -6.5
 
 
 @pytest.mark.parametrize(

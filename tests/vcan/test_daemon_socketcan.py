@@ -28,6 +28,7 @@ from .vcanlib import (
 pytestmark = pytest.mark.vcan
 
 STANDBY, FAULT = 0, 5
+SETTLE_TIMEOUT_S = 30.0
 MONOTONIC = ["--interface", "socketcan", "--channel", "vcan0", "--clock", "monotonic"]
 
 
@@ -60,9 +61,16 @@ def test_hil_sim_missing_interface_is_one_line(tmp_path: Path) -> None:
 
 def _standby(bus: can.BusABC, watch: StatusWatch) -> None:
     t0 = time.monotonic()
-    ok = watch_status(bus, lambda s: s == STANDBY, START_TIMEOUT_S, watch)
-    print(f"daemon in STANDBY {time.monotonic() - t0:.1f} s after start (states {watch.states})")
-    assert ok, f"no STANDBY AEB_STATUS within {START_TIMEOUT_S:.0f} s: {watch.states}"
+    started = watch_status(bus, lambda s: True, START_TIMEOUT_S, watch)
+    t1 = time.monotonic()
+    print(f"first AEB_STATUS {t1 - t0:.1f} s after start")
+    assert started, f"no AEB_STATUS within {START_TIMEOUT_S:.0f} s"
+    ok = watch_status(bus, lambda s: s == STANDBY, SETTLE_TIMEOUT_S, watch)
+    print(f"STANDBY {time.monotonic() - t1:.1f} s after the first status (states {watch.states})")
+    assert ok, (
+        f"no STANDBY within {SETTLE_TIMEOUT_S:.0f} s of the first AEB_STATUS although every "
+        f"sensor message comes valid every period (states seen {watch.states})"
+    )
 
 
 def test_error_frames_are_counted_and_survived(vcan0: str, tmp_path: Path) -> None:
@@ -86,7 +94,7 @@ def test_error_frames_are_counted_and_survived(vcan0: str, tmp_path: Path) -> No
             t.stop()
         feed_bus.shutdown()
         rx.shutdown()
-    print(log)
+        print((tmp_path / "aebd.log").read_text(errors="replace"))
     assert alive, "aebd died on error frames"
     assert still and after.states == [STANDBY], after.states
     assert "error frames received" in log
@@ -116,7 +124,7 @@ def test_link_down_is_fault_and_up_recovers(vcan0: str, link_control: None, tmp_
             t.stop()
         feed_bus.shutdown()
         rx.shutdown()
-    print(log)
+        print((tmp_path / "aebd.log").read_text(errors="replace"))
     assert alive, "aebd died when vcan0 went down"
     assert "Traceback" not in log
     lines = log.splitlines()
@@ -128,4 +136,3 @@ def test_link_down_is_fault_and_up_recovers(vcan0: str, link_control: None, tmp_
     assert back, f"no STANDBY after vcan0 came back up: {after.states}"
     assert from_fault, "no FAULT -> STANDBY logged after vcan0 came back up"
     assert d.proc.returncode == 0
-

@@ -12,9 +12,11 @@ import errno
 import socket
 import struct
 import time
+from typing import Any
 
 import can
 import pytest
+from can.interfaces.socketcan import SocketcanBus
 
 from .conftest import ip_link
 
@@ -27,8 +29,8 @@ CAN_ERR_CRTL = 0x00000004
 CAN_RAW_ERR_FILTER = 2  # linux/can/raw.h (not exported by the socket module)
 
 
-def _bus(channel: str, **kwargs: object) -> can.BusABC:
-    return can.Bus(interface="socketcan", channel=channel, **kwargs)
+def _bus(channel: str, **kwargs: Any) -> SocketcanBus:
+    return SocketcanBus(channel=channel, **kwargs)
 
 
 def _drain_raw(sock: socket.socket, quiet_s: float = 0.5) -> list[int]:
@@ -72,6 +74,7 @@ def test_receive_filters_are_applied_in_the_kernel(vcan0: str) -> None:
 def test_aebd_open_bus_installs_kernel_filters(vcan0: str) -> None:
     bus_mod = pytest.importorskip("aebd.runtime.bus")
     rx = bus_mod.open_bus("socketcan", vcan0, {}, bus_mod.AEBD_RECEIVE_IDS)
+    assert isinstance(rx, SocketcanBus)
     tx = _bus(vcan0)
     try:
         for arb in (0x100, 0x120, 0x125, 0x130, 0x140, 0x150, 0x160, 0x200, 0x210, 0x300, 0x7F0):
@@ -151,3 +154,23 @@ def test_raw_socket_sees_error_flag(vcan0: str) -> None:
         tx.shutdown()
     assert got == [CAN_ERR_FLAG | CAN_ERR_CRTL]
     assert not got[0] & CAN_EFF_FLAG
+
+
+def test_frames_from_other_local_sockets_have_is_rx_false(vcan0: str) -> None:
+    """On vcan every frame is created on this host, so python-can's `is_rx` is False for
+    all of them (MSG_DONTROUTE), not only for the socket's own. A receiver must not use
+    `is_rx` to drop its own frames; `receive_own_messages=False` (the kernel's
+    CAN_RAW_RECV_OWN_MSGS off) already keeps those away."""
+    rx = _bus(vcan0, receive_own_messages=False)
+    tx = _bus(vcan0)
+    try:
+        tx.send(can.Message(arbitration_id=0x130, data=b"\x03" * 8, is_extended_id=False))
+        rx.send(can.Message(arbitration_id=0x200, data=b"\x04" * 8, is_extended_id=False))
+        got = rx.recv(2.0)
+        own = rx.recv(0.3)
+    finally:
+        rx.shutdown()
+        tx.shutdown()
+    assert got is not None and got.arbitration_id == 0x130
+    assert got.is_rx is False
+    assert own is None  # the kernel did not hand rx its own frame back
