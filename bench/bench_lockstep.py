@@ -97,14 +97,20 @@ def main() -> None:
     args = ap.parse_args()
     name = args.scenario
     print(f"scenario {name}, 2 ms ticks, best of {args.repeat}")
-    print(f"simulator alone (no bus):           {min(sim_alone(name) for _ in range(args.repeat)):7.1f} us/tick")
-    print(f"controller alone (ControlCycle):    {min(controller_alone(name) for _ in range(args.repeat)):7.1f} us/tick")
+    sim_us = min(sim_alone(name) for _ in range(args.repeat))
+    ctl_us = min(controller_alone(name) for _ in range(args.repeat))
+    print(f"simulator alone (no bus):           {sim_us:7.1f} us/tick")
+    print(f"controller alone (ControlCycle):    {ctl_us:7.1f} us/tick")
     ip = max((in_process(name) for _ in range(args.repeat)), key=lambda r: r[0])
-    print(f"in process, virtual bus:            {ip[1]:7.1f} us/tick = {ip[0]:5.1f}x real time "
-          f"(target >= 20x)")
+    print(
+        f"in process, virtual bus:            {ip[1]:7.1f} us/tick = {ip[0]:5.1f}x real time "
+        f"(target >= 20x)"
+    )
     xp = max((across_processes(name) for _ in range(args.repeat)), key=lambda r: r[0])
-    print(f"across processes, udp_multicast:    {xp[1]:7.1f} us/tick = {xp[0]:5.1f}x real time "
-          f"(target >= 5x; {xp[2]} SIM_CLOCK retries)")
+    print(
+        f"across processes, udp_multicast:    {xp[1]:7.1f} us/tick = {xp[0]:5.1f}x real time "
+        f"(target >= 5x; {xp[2]} SIM_CLOCK retries)"
+    )
 
 
 if __name__ == "__main__":

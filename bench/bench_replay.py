@@ -29,11 +29,21 @@ from pathlib import Path
 
 import can
 
-from aebd.codec import load_database
+from aebd.codec import AebDatabase, CanFrame, load_database
 from aebd.config import AebdConfig
-from aebd.logs import Recorder, SyncWriter, open_log, open_recorder, open_writer
+from aebd.logs import (
+    AEBD_OUTPUT_IDS,
+    Recorder,
+    SyncWriter,
+    open_log,
+    open_recorder,
+    open_writer,
+)
+from aebd.replay.compare import Comparator
+from aebd.replay.engine import Replay, detect_log
 from aebd.replay.runner import replay_file
 from aebd.replay.synth import SynthScenario, synth_frames
+from aebd.runtime.cycle import ControlCycle
 
 
 def make_log(path: Path, ticks: int) -> None:
@@ -44,6 +54,49 @@ def make_log(path: Path, ticks: int) -> None:
     ):
         (writer.rx if f.is_rx else writer.tx)(f.arbitration_id, f.data, f.t_s)
     writer.close()
+
+
+class _TimedCycle:
+    """ControlCycle with a stopwatch around its two entry points."""
+
+    def __init__(self, cycle: ControlCycle) -> None:
+        self._cycle = cycle
+        self.spent_s = 0.0
+
+    @property
+    def overruns(self) -> int:
+        return self._cycle.overruns
+
+    @overruns.setter
+    def overruns(self, value: int) -> None:
+        self._cycle.overruns = value
+
+    def on_frame(self, arbitration_id: int, data: bytes, now_s: float) -> object:
+        t0 = time.perf_counter()
+        res = self._cycle.on_frame(arbitration_id, data, now_s)
+        self.spent_s += time.perf_counter() - t0
+        return res
+
+    def run(self, now_s: float, send_status: bool) -> list[CanFrame]:
+        t0 = time.perf_counter()
+        frames = self._cycle.run(now_s, send_status)
+        self.spent_s += time.perf_counter() - t0
+        return frames
+
+    def reset(self) -> None:
+        self._cycle.reset()
+
+    def shutdown_frames(self) -> list[CanFrame]:
+        return self._cycle.shutdown_frames()
+
+
+def time_in_cycle_s(log: Path, config: AebdConfig, db: AebDatabase) -> float:
+    """Replay ``log`` again and return the time spent inside the control cycle."""
+    kind = detect_log(open_log(log))
+    timed = _TimedCycle(ControlCycle(config, db))
+    engine = Replay(db, timed, kind.clock, comparator=Comparator(db.dbc, AEBD_OUTPUT_IDS))
+    engine.run(open_log(log))
+    return timed.spent_s
 
 
 def child_peak_rss_mb(path: Path) -> tuple[float, float, int]:
@@ -157,6 +210,11 @@ def main() -> int:
         print(f"  real-time multiple: {s.span_s / wall_s:.1f}x (target >= 100x)")
         if profiler is not None:
             pstats.Stats(profiler).sort_stats("tottime").print_stats(18)
+        in_cycle_s = time_in_cycle_s(log, config, db)
+        print(
+            f"  of which in ControlCycle.on_frame/run (decode, monitor, core, encode): "
+            f"{in_cycle_s:.2f} s ({in_cycle_s / wall_s * 100:.0f} % of the replay)"
+        )
         if args.log is None:  # the short one first: RUSAGE_CHILDREN keeps the maximum
             short = tmp / "tenth.log"
             make_log(short, max(args.ticks // 10, 1))

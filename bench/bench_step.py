@@ -74,6 +74,28 @@ def run(cycles: int) -> tuple[list[float], list[float]]:
     return plain_us, replan_us
 
 
+def repeat_one_replan(repeats: int) -> list[float]:
+    """Time the same replan cycle ``repeats`` times (its intrinsic cost, less scheduler noise)."""
+    params = ControllerParams()
+    dt = params.algorithm.control_period_s
+    state = initial_state(params)
+    k = 0
+    while True:  # run up to the cycle just before the second plan starts
+        nxt, _ = step(params, state, _inputs(k, dt), k * dt)
+        if nxt.plan is not None and state.plan is not None and nxt.plan is not state.plan:
+            break
+        state = nxt
+        k += 1
+    inputs = _inputs(k, dt)
+    clock = time.perf_counter_ns
+    out: list[float] = []
+    for _ in range(repeats):
+        t0 = clock()
+        step(params, state, inputs, k * dt)
+        out.append((clock() - t0) / 1000.0)
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description="Time aebd.core.step")
     parser.add_argument("--cycles", type=int, default=50000)
@@ -89,6 +111,11 @@ def main() -> None:
         top = xs[-1] if xs else math.nan
         print(f"{name:10s} n={len(xs):6d} median={med:7.1f} us  p99={p99:7.1f} us", end="")
         print(f"  max={top:8.1f} us")
+    same = sorted(repeat_one_replan(500))
+    print(
+        f"same replan x500 min={same[0]:7.1f} us  median={statistics.median(same):7.1f} us  "
+        f"p99={_percentile(same, 0.99):7.1f} us"
+    )
 
 
 if __name__ == "__main__":

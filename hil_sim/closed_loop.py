@@ -34,6 +34,7 @@ class ClosedLoopResult:
     report_path: Path | None
     plot_path: Path | None
     daemon_log: Path
+    daemon_tail: str = ""
 
 
 def read_aebd_config(path: Path | None) -> dict[str, Any]:
@@ -66,7 +67,13 @@ def run_closed_loop(
     stem = scenario.name + (f"-{tag}" if tag else "")
     doc = merged_config(aebd_config or {}, scenario.aebd_config_doc())
     daemon_log = out_dir / f"{stem}.aebd.log"
-    daemon = Daemon(spec, "bus" if mode == "lockstep" else "monotonic", daemon_log, doc or None)
+    daemon = Daemon(
+        spec,
+        "bus" if mode == "lockstep" else "monotonic",
+        daemon_log,
+        doc or None,
+        out_dir / f"{stem}.aebd.toml",
+    )
     result: RunResult | None = None
     try:
         try:
@@ -74,8 +81,15 @@ def run_closed_loop(
         except BusOpenError as e:
             raise ClosedLoopError(str(e)) from None
         try:
-            result = run_scenario(scenario, sim_bus, mode, bus_name=spec.describe(), db=db,
-                                  options=options)
+            result = run_scenario(
+                scenario,
+                sim_bus,
+                mode,
+                bus_name=spec.describe(),
+                db=db,
+                options=options,
+                controller_alive=daemon.alive,
+            )
         finally:
             sim_bus.shutdown()
     finally:
@@ -93,4 +107,5 @@ def run_closed_loop(
 
             plot_path = out_dir / f"{stem}.png"
             plot_run(result.sim, result.log, plot_path)
-    return ClosedLoopResult(result, spec, why, problem, report_path, plot_path, daemon_log)
+    tail = daemon.tail(5) if result is None or result.log.error else ""
+    return ClosedLoopResult(result, spec, why, problem, report_path, plot_path, daemon_log, tail)

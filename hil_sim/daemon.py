@@ -52,22 +52,35 @@ def merged_config(base: dict[str, Any], overrides: dict[str, dict[str, Any]]) ->
 class Daemon:
     """``aebd run --clock CLOCK`` on ``bus``; stderr goes to ``log_path``."""
 
-    def __init__(self, bus: BusSpec, clock: str, log_path: Path,
-                 config_doc: dict[str, Any] | None = None) -> None:
+    def __init__(
+        self,
+        bus: BusSpec,
+        clock: str,
+        log_path: Path,
+        config_doc: dict[str, Any] | None = None,
+        config_path: Path | None = None,
+    ) -> None:
+        """``config_doc`` is written to ``config_path`` (kept: what the daemon ran with), or
+        to a temporary file removed by :meth:`stop`."""
         self.log_path = log_path
         cmd = [sys.executable, "-m", "aebd", "run", "--clock", clock, *bus.cli_args()]
+        self._cfg_path: Path | None = None
         if config_doc:
-            with tempfile.NamedTemporaryFile("w", suffix=".toml", prefix="aebd-",
-                                             delete=False) as cfg:
-                cfg.write(to_toml(config_doc))
-            self._cfg_path: Path | None = Path(cfg.name)
-            cmd += ["--config", cfg.name]
-        else:
-            self._cfg_path = None
+            if config_path is None:
+                with tempfile.NamedTemporaryFile(
+                    "w", suffix=".toml", prefix="aebd-", delete=False
+                ) as cfg:
+                    cfg.write(to_toml(config_doc))
+                self._cfg_path = Path(cfg.name)
+                config_path = self._cfg_path
+            else:
+                config_path.write_text(to_toml(config_doc), encoding="utf-8")
+            cmd += ["--config", str(config_path)]
         self.cmd = cmd
         self._log: TextIO = log_path.open("w", encoding="utf-8")
-        self.proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=self._log,
-                                     stderr=subprocess.STDOUT)
+        self.proc = subprocess.Popen(
+            cmd, stdin=subprocess.DEVNULL, stdout=self._log, stderr=subprocess.STDOUT
+        )
 
     def alive(self) -> bool:
         return self.proc.poll() is None

@@ -29,9 +29,11 @@ PERIOD_US = round(TICK_S * 1e6)
 class ControllerTimeoutError(RuntimeError):
     """The controller did not answer; ``tick`` is the tick it did not answer."""
 
-    def __init__(self, tick: int, retries: int) -> None:
-        super().__init__(f"controller stopped answering at tick {tick} "
-                         f"(t = {tick * TICK_S:.3f} s, {retries} SIM_CLOCK retries)")
+    def __init__(self, tick: int, retries: int, exited: bool = False) -> None:
+        what = "controller process exited" if exited else "controller stopped answering"
+        super().__init__(
+            f"{what} at tick {tick} (t = {tick * TICK_S:.3f} s, {retries} SIM_CLOCK retries)"
+        )
         self.tick = tick
 
 
@@ -53,12 +55,17 @@ def run_lockstep(
     sim: Simulation,
     bus: can.BusABC,
     options: LockstepOptions = DEFAULT_OPTIONS,
-    after_clock: Callable[[], None] | None = None,
+    after_clock: Callable[[], object] | None = None,
     recorder: Recorder | None = None,
     bus_name: str = "",
     progress: Callable[[int], None] | None = None,
+    controller_alive: Callable[[], bool] | None = None,
 ) -> RunLog:
-    """Run ``sim`` to its end against the controller on ``bus``; never waits forever."""
+    """Run ``sim`` to its end against the controller on ``bus``; never waits forever.
+
+    ``controller_alive`` (e.g. a spawned daemon's ``poll() is None``) is asked on every
+    timeout, so that a controller process that died is reported at once.
+    """
     log = RunLog(mode="lockstep", bus=bus_name)
     frames = ControllerFrames(sim.db, log)
     enc_clock = sim.encoder.encode
@@ -94,6 +101,8 @@ def run_lockstep(
                 msg = recv(timeout=remaining) if remaining > 0.0 else None
                 if msg is None:
                     now = time.monotonic()
+                    if controller_alive is not None and not controller_alive():
+                        raise ControllerTimeoutError(k, retries, exited=True)
                     if (first and now >= give_up) or (not first and retries >= options.max_retries):
                         log.clock_retries += retries
                         raise ControllerTimeoutError(k, retries)
@@ -110,6 +119,12 @@ def run_lockstep(
                 if recorder is not None:
                     recorder.rx(msg.arbitration_id, data, k * TICK_S)
                 cmd = frames.on_frame(msg.arbitration_id, data, max(answered, 0))
+            if first:
+                t_first = time.perf_counter()
+                log.startup_s = t_first - t_wall0
+                log.startup_retries = retries
+                t_wall0 = t_first
+                retries = 0
             answered = k
             log.clock_retries += retries
             log.cmd_hex.append(frames.last_cmd_data.hex() if frames.last_cmd_data else "")

@@ -19,16 +19,27 @@ from hil_sim.simulation import Simulation
 from hil_sim.ttc import ttc_star_s
 
 
-def plot_run(sim: Simulation, log: RunLog, path: Path,
-             algorithm: AlgorithmParams | None = None) -> None:
+def plot_run(
+    sim: Simulation, log: RunLog, path: Path, algorithm: AlgorithmParams | None = None
+) -> None:
     """Six panels: speeds, TTC* with both thresholds, pressures, accelerations, jerk, gap."""
     alg = algorithm or AlgorithmParams()
     a = arrays(sim.trace)
     t = a["t_s"]
-    ttc = np.array([ttc_star_s(g, lv - ev, la - ea) if vis else math.inf for g, lv, ev, la, ea, vis
-                    in zip(a["gap_m"], a["lead_speed_mps"], a["ego_speed_mps"],
-                           a["lead_accel_mps2"], a["ego_accel_mps2"], a["lead_visible"],
-                           strict=True)])
+    ttc = np.array(
+        [
+            ttc_star_s(g, lv - ev, la - ea) if vis else math.inf
+            for g, lv, ev, la, ea, vis in zip(
+                a["gap_m"],
+                a["lead_speed_mps"],
+                a["ego_speed_mps"],
+                a["lead_accel_mps2"],
+                a["ego_accel_mps2"],
+                a["lead_visible"],
+                strict=True,
+            )
+        ]
+    )
     fig, axes = plt.subplots(6, 1, figsize=(8.5, 13.0), sharex=True)
     ax = axes[0]
     ax.plot(t, a["ego_speed_mps"] * 3.6, label="ego (following)")
@@ -39,8 +50,7 @@ def plot_run(sim: Simulation, log: RunLog, path: Path,
     ax.plot(t, np.clip(ttc, 0.0, 25.5), label="TTC* (true motion)")
     if log.statuses:
         ts = np.array(log.status_ticks) * TICK_S
-        ax.plot(ts, [s.ttc_star_s for s in log.statuses], ".", ms=2,
-                label="TTC* (AEB_STATUS)")
+        ax.plot(ts, [s.ttc_star_s for s in log.statuses], ".", ms=2, label="TTC* (AEB_STATUS)")
     ax.axhline(alg.ttc_brake_s, color="tab:orange", lw=0.8, label="TTC_brake")
     ax.axhline(alg.ttc_emerg_s, color="tab:red", lw=0.8, label="TTC_emerg")
     ax.set_ylim(0.0, 12.0)
@@ -66,9 +76,10 @@ def plot_run(sim: Simulation, log: RunLog, path: Path,
     ax.set_xlabel("time [s]")
     for axis in axes:
         axis.grid(True, lw=0.3)
-    fig.suptitle(f"{sim.scenario.name} ({log.mode}{', ' + log.bus if log.bus else ''})")
+    fig.suptitle(f"{sim.scenario.name} ({log.mode})")
+    if log.bus:
+        fig.text(0.5, 0.005, log.bus, ha="center", fontsize=7)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=90)
     plt.close(fig)
-

@@ -86,40 +86,61 @@ def check_expectations(exp: Expectations, rep: dict[str, Any]) -> dict[str, dict
     out: dict[str, dict[str, Any]] = {}
     seen = set(rep["states_seen"])
     if exp.collision is not None:
-        out["collision"] = {"expected": exp.collision, "actual": rep["collision"],
-                            "met": rep["collision"] == exp.collision}
+        out["collision"] = {
+            "expected": exp.collision,
+            "actual": rep["collision"],
+            "met": rep["collision"] == exp.collision,
+        }
     if exp.max_state is not None:
         order = [s for s in ("STANDBY", "PARTIAL_RECOVERY", "PARTIAL_RELEASE", "FULL")]
         reached = [order.index(s) for s in seen if s in order]
         top = order[max(reached)] if reached else "STANDBY"
-        out["max_state"] = {"expected": exp.max_state, "actual": top,
-                            "met": order.index(top) <= order.index(exp.max_state)}
+        out["max_state"] = {
+            "expected": exp.max_state,
+            "actual": top,
+            "met": order.index(top) <= order.index(exp.max_state),
+        }
     if exp.states_seen:
         missing = [s for s in exp.states_seen if s not in seen]
-        out["states_seen"] = {"expected": list(exp.states_seen), "actual": sorted(seen),
-                              "met": not missing}
+        out["states_seen"] = {
+            "expected": list(exp.states_seen),
+            "actual": sorted(seen),
+            "met": not missing,
+        }
     if exp.states_not_seen:
         bad = [s for s in exp.states_not_seen if s in seen]
-        out["states_not_seen"] = {"expected": list(exp.states_not_seen), "actual": sorted(seen),
-                                  "met": not bad}
+        out["states_not_seen"] = {
+            "expected": list(exp.states_not_seen),
+            "actual": sorted(seen),
+            "met": not bad,
+        }
     if exp.no_braking is not None:
         braked = rep["first_brake_request_s"] is not None
-        out["no_braking"] = {"expected": exp.no_braking, "actual": not braked,
-                             "met": (not braked) == exp.no_braking}
+        out["no_braking"] = {
+            "expected": exp.no_braking,
+            "actual": not braked,
+            "met": (not braked) == exp.no_braking,
+        }
     if exp.fault_flags_seen is not None:
         got = rep["fault_flags_seen"]
-        out["fault_flags_seen"] = {"expected": exp.fault_flags_seen, "actual": got,
-                                   "met": (got & exp.fault_flags_seen) == exp.fault_flags_seen}
+        out["fault_flags_seen"] = {
+            "expected": exp.fault_flags_seen,
+            "actual": got,
+            "met": (got & exp.fault_flags_seen) == exp.fault_flags_seen,
+        }
     if exp.min_gap_m is not None:
-        out["min_gap_m"] = {"expected": exp.min_gap_m, "actual": rep["min_gap_m"],
-                            "met": rep["min_gap_m"] is not None
-                            and rep["min_gap_m"] >= exp.min_gap_m}
+        out["min_gap_m"] = {
+            "expected": exp.min_gap_m,
+            "actual": rep["min_gap_m"],
+            "met": rep["min_gap_m"] is not None and rep["min_gap_m"] >= exp.min_gap_m,
+        }
     return out
 
 
 def arrays(trace: Trace) -> dict[str, np.ndarray]:
-    return {name: np.asarray(getattr(trace, name), dtype=float)
-            for name in trace.__dataclass_fields__}
+    return {
+        name: np.asarray(getattr(trace, name), dtype=float) for name in trace.__dataclass_fields__
+    }
 
 
 def build_report(sim: Simulation, log: RunLog, include_hex: bool = True) -> dict[str, Any]:
@@ -130,8 +151,12 @@ def build_report(sim: Simulation, log: RunLog, include_hex: bool = True) -> dict
     visible = a["lead_visible"] > 0.5
     rel_v = a["lead_speed_mps"] - a["ego_speed_mps"]
     rel_a = a["lead_accel_mps2"] - a["ego_accel_mps2"]
-    ttc = np.array([ttc_star_s(g, v, acc) if vis else math.inf
-                    for g, v, acc, vis in zip(a["gap_m"], rel_v, rel_a, visible, strict=True)])
+    ttc = np.array(
+        [
+            ttc_star_s(g, v, acc) if vis else math.inf
+            for g, v, acc, vis in zip(a["gap_m"], rel_v, rel_a, visible, strict=True)
+        ]
+    )
     states = state_per_tick(n, log)
     mode = a["mode"].astype(int)
     active = a["req_active"] > 0.5
@@ -149,17 +174,26 @@ def build_report(sim: Simulation, log: RunLog, include_hex: bool = True) -> dict
         after = np.flatnonzero(~full[k0:])
         k1 = k0 + int(after[0]) if after.size else n
         full_end = float(t[k1]) if k1 < n else None
-        gap_lost = float(a["gap_m"][k0] - a["gap_m"][k0:max(k1, k0 + 1)].min())
+        gap_lost = float(a["gap_m"][k0] - a["gap_m"][k0 : max(k1, k0 + 1)].min())
+    partial_ticks = [
+        k
+        for k, st in zip(log.status_ticks, log.statuses, strict=True)
+        if st.state == int(AebState.PARTIAL_RECOVERY)
+    ]
+    first_partial = partial_ticks[0] * TICK_S if partial_ticks else None
     fcw_ticks = [k for k, st in zip(log.status_ticks, log.statuses, strict=True) if st.fcw]
     first_fcw = fcw_ticks[0] * TICK_S if fcw_ticks else None
     flags = 0
     for st in log.statuses:
         flags |= int(st.fault_flags)
     reported_ttc = [st.ttc_star_s for st in log.statuses]
-    zones = {m.name: round(float(np.count_nonzero((mode == int(m)) & (active | (m == 0))))
-                           * TICK_S, 3) for m in AebMode}
-    in_state = {s.name: round(float(np.count_nonzero(states == int(s))) * TICK_S, 3)
-                for s in AebState}
+    zones = {
+        m.name: round(float(np.count_nonzero((mode == int(m)) & (active | (m == 0)))) * TICK_S, 3)
+        for m in AebMode
+    }
+    in_state = {
+        s.name: round(float(np.count_nonzero(states == int(s))) * TICK_S, 3) for s in AebState
+    }
     seq = _sequence(states, t)
     gap_vis = a["gap_m"][visible]
     rep: dict[str, Any] = {
@@ -178,11 +212,14 @@ def build_report(sim: Simulation, log: RunLog, include_hex: bool = True) -> dict
         "min_ttc_star_reported_s": _round(min(reported_ttc)) if reported_ttc else None,
         "first_fcw_s": _round(first_fcw),
         "fcw_lead_time_before_full_s": _round(first_full - first_fcw)
-        if first_full is not None and first_fcw is not None else None,
+        if first_full is not None and first_fcw is not None
+        else None,
+        "first_partial_s": _round(first_partial),
         "first_brake_request_s": _round(first_brake),
         "first_full_s": _round(first_full),
-        "full_after_partial_s": _round(first_full - first_brake)
-        if first_full is not None and first_brake is not None else None,
+        "full_after_partial_s": _round(first_full - first_partial)
+        if first_full is not None and first_partial is not None
+        else None,
         "full_release_s": _round(full_end),
         "gap_lost_full_m": _round(gap_lost),
         "states_seen": sorted({name for _, name in seq}),
@@ -200,6 +237,8 @@ def build_report(sim: Simulation, log: RunLog, include_hex: bool = True) -> dict
         "fault_flags_seen": flags,
         "statuses_received": len(log.statuses),
         "clock_retries": log.clock_retries,
+        "startup_s": round(log.startup_s, 3),
+        "startup_retries": log.startup_retries,
         "duplicate_cmds": log.duplicate_cmds,
         "bad_frames": log.bad_frames,
         "missed_cmds": log.missed_cmds,
@@ -210,18 +249,25 @@ def build_report(sim: Simulation, log: RunLog, include_hex: bool = True) -> dict
         "brake_cmd_sha256": log.cmd_sha256(),
     }
     rep["expectations"] = check_expectations(sc.expect, rep)
-    rep["expectations_met"] = all(e["met"] for e in rep["expectations"].values())
+    rep["expectations_met"] = rep["completed"] and all(
+        e["met"] for e in rep["expectations"].values()
+    )
     if include_hex:
         rep["brake_cmd_hex"] = log.cmd_hex
     return rep
 
 
 def summary_line(rep: dict[str, Any]) -> str:
-    exp = "met" if rep["expectations_met"] else "NOT met: " + ", ".join(
-        k for k, e in rep["expectations"].items() if not e["met"])
+    exp = (
+        "met"
+        if rep["expectations_met"]
+        else "NOT met: " + ", ".join(k for k, e in rep["expectations"].items() if not e["met"])
+    )
     states = ">".join(n for _, n in rep["state_sequence"])
-    return (f"{rep['scenario']}: collision={'yes' if rep['collision'] else 'no'} "
-            f"min_gap={rep['min_gap_m']} m first_brake={rep['first_brake_request_s']} s "
-            f"full={rep['first_full_s']} s peak_decel={rep['peak_decel_mps2']} m/s^2 "
-            f"peak_jerk={rep['peak_jerk_mps3']} m/s^3 states={states} "
-            f"expectations {exp}" + (f" ERROR: {rep['error']}" if rep["error"] else ""))
+    return (
+        f"{rep['scenario']}: collision={'yes' if rep['collision'] else 'no'} "
+        f"min_gap={rep['min_gap_m']} m first_brake={rep['first_brake_request_s']} s "
+        f"full={rep['first_full_s']} s peak_decel={rep['peak_decel_mps2']} m/s^2 "
+        f"peak_jerk={rep['peak_jerk_mps3']} m/s^3 states={states} "
+        f"expectations {exp}" + (f" ERROR: {rep['error']}" if rep["error"] else "")
+    )

@@ -25,7 +25,9 @@ class RunLog:
     bad_frames: int = 0  # controller frames that did not decode (CRC, range, DLC)
     missed_cmds: int = 0  # real time: ticks without a fresh command
     error: str | None = None  # e.g. the controller stopped answering at tick k
-    wall_s: float = 0.0
+    wall_s: float = 0.0  # from the first answer to the end (the daemon's start-up excluded)
+    startup_s: float = 0.0  # until the first answer
+    startup_retries: int = 0
 
     def cmd_sha256(self) -> str:
         h = hashlib.sha256()

@@ -91,11 +91,13 @@ class Scenario:
 
 # --- small typed readers -------------------------------------------------------------------
 
+
 def _check_keys(table: dict[str, Any], prefix: str, allowed: set[str]) -> None:
     for key in table:
         if key not in allowed:
             raise ScenarioError(
-                f"{prefix}{key}: unknown key (allowed: {', '.join(sorted(allowed))})")
+                f"{prefix}{key}: unknown key (allowed: {', '.join(sorted(allowed))})"
+            )
 
 
 def _table(data: dict[str, Any], key: str, prefix: str = "") -> dict[str, Any]:
@@ -105,8 +107,14 @@ def _table(data: dict[str, Any], key: str, prefix: str = "") -> dict[str, Any]:
     return value
 
 
-def _num(t: dict[str, Any], key: str, prefix: str, default: float | None = None,
-         lo: float = -math.inf, hi: float = math.inf) -> float:
+def _num(
+    t: dict[str, Any],
+    key: str,
+    prefix: str,
+    default: float | None = None,
+    lo: float = -math.inf,
+    hi: float = math.inf,
+) -> float:
     if key not in t:
         if default is None:
             raise ScenarioError(f"{prefix}{key}: missing (a number is required)")
@@ -119,8 +127,9 @@ def _num(t: dict[str, Any], key: str, prefix: str, default: float | None = None,
     return float(v)
 
 
-def _opt_num(t: dict[str, Any], key: str, prefix: str, lo: float = -math.inf,
-             hi: float = math.inf) -> float | None:
+def _opt_num(
+    t: dict[str, Any], key: str, prefix: str, lo: float = -math.inf, hi: float = math.inf
+) -> float | None:
     return _num(t, key, prefix, 0.0, lo, hi) if key in t else None
 
 
@@ -164,8 +173,11 @@ def _events(t: dict[str, Any], key: str, prefix: str) -> tuple[tuple[float, floa
         raise ScenarioError(f"{prefix}{key}: must be a list of [time_s, value] pairs")
     out: list[tuple[float, float]] = []
     for i, item in enumerate(raw):
-        if (not isinstance(item, list) or len(item) != 2
-                or not all(isinstance(x, int | float) for x in item)):
+        if (
+            not isinstance(item, list)
+            or len(item) != 2
+            or not all(isinstance(x, int | float) for x in item)
+        ):
             raise ScenarioError(f"{prefix}{key}[{i}]: must be a [time_s, value] pair of numbers")
         out.append((float(item[0]), float(item[1])))
     if [e[0] for e in out] != sorted(e[0] for e in out):
@@ -175,11 +187,13 @@ def _events(t: dict[str, Any], key: str, prefix: str) -> tuple[tuple[float, floa
 
 # --- sections ------------------------------------------------------------------------------
 
+
 def _lead(data: dict[str, Any]) -> tuple[float, float, bool, LeadParams, CutIn | None]:
     t = _table(data, "lead")
     p = "lead."
-    _check_keys(t, p, {"speed_kph", "speed_mps", "gap_m", "present", "jerk_mps3", "segments",
-                       "cut_in"})
+    _check_keys(
+        t, p, {"speed_kph", "speed_mps", "gap_m", "present", "jerk_mps3", "segments", "cut_in"}
+    )
     present = _bool(t, "present", p, True)
     speed = _speed(t, "speed", p, 0.0 if not present else None)
     gap = _num(t, "gap_m", p, 1000.0 if not present else None, lo=0.1, hi=1000.0)
@@ -196,16 +210,21 @@ def _lead(data: dict[str, Any]) -> tuple[float, float, bool, LeadParams, CutIn |
         until: float | None = None
         if "until_speed_kph" in s or "until_speed_mps" in s:
             until = _speed(s, "until_speed", q)
-        segs.append(LeadSegment(_num(s, "start_s", q, lo=0.0),
-                                _num(s, "accel_mps2", q, lo=-15.0, hi=10.0), until))
+        segs.append(
+            LeadSegment(
+                _num(s, "start_s", q, lo=0.0), _num(s, "accel_mps2", q, lo=-15.0, hi=10.0), until
+            )
+        )
     if [s.start_s for s in segs] != sorted(s.start_s for s in segs):
         raise ScenarioError(f"{p}segments: must be in time order of start_s")
     cut: CutIn | None = None
     if "cut_in" in t:
         c = _table(t, "cut_in", p)
         _check_keys(c, f"{p}cut_in.", {"time_s", "gap_m"})
-        cut = CutIn(_num(c, "time_s", f"{p}cut_in.", lo=0.0),
-                    _num(c, "gap_m", f"{p}cut_in.", lo=0.1, hi=400.0))
+        cut = CutIn(
+            _num(c, "time_s", f"{p}cut_in.", lo=0.0),
+            _num(c, "gap_m", f"{p}cut_in.", lo=0.1, hi=400.0),
+        )
     return speed, gap, present, LeadParams(tuple(segs), jerk), cut
 
 
@@ -219,14 +238,20 @@ def _plant(data: dict[str, Any]) -> tuple[PlantParams, float]:
     tyre_fields = set(TyreParams.__dataclass_fields__) - {"road_friction"}
     _check_keys(tyre_t, "tyre.", tyre_fields)
     try:
-        vehicle = VehicleParams(**{k: _num(veh_t, k, "vehicle.") for k in veh_t
-                                   if k in vehicle_fields})
-        tyre = TyreParams(road_friction=_num(road, "friction", "road.", 1.0, lo=0.05, hi=2.0),
-                          **{k: _num(tyre_t, k, "tyre.") for k in tyre_t})
-        plant = PlantParams(vehicle, tyre, driven_axle=_str(veh_t, "driven_axle", "vehicle.",
-                                                            "rear"),  # type: ignore[arg-type]
-                            slip_floor_mps=_num(veh_t, "slip_floor_mps", "vehicle.", 0.5),
-                            substeps=int(_num(veh_t, "substeps", "vehicle.", 1, lo=1, hi=100)))
+        vehicle = VehicleParams(
+            **{k: _num(veh_t, k, "vehicle.") for k in veh_t if k in vehicle_fields}
+        )
+        tyre = TyreParams(
+            road_friction=_num(road, "friction", "road.", 1.0, lo=0.05, hi=2.0),
+            **{k: _num(tyre_t, k, "tyre.") for k in tyre_t},
+        )
+        plant = PlantParams(
+            vehicle,
+            tyre,
+            driven_axle=_str(veh_t, "driven_axle", "vehicle.", "rear"),  # type: ignore[arg-type]
+            slip_floor_mps=_num(veh_t, "slip_floor_mps", "vehicle.", 0.5),
+            substeps=int(_num(veh_t, "substeps", "vehicle.", 1, lo=1, hi=100)),
+        )
     except ParameterError as err:
         raise ScenarioError(f"{err.field}: {err.reason}") from None
     except ValueError as err:
@@ -249,9 +274,23 @@ def _hydraulics(data: dict[str, Any]) -> HydraulicsParams:
 def _driver(data: dict[str, Any], set_speed_mps: float) -> DriverParams:
     t = _table(data, "driver")
     p = "driver."
-    _check_keys(t, p, {"release_delay_s", "keep_pushing", "kp_per_s", "ki_per_s2",
-                       "max_drive_torque_nm", "max_power_w", "accel_events", "brake_events",
-                       "aeb_switch_events", "aeb_switch"})
+    _check_keys(
+        t,
+        p,
+        {
+            "release_delay_s",
+            "release_ramp_s",
+            "keep_pushing",
+            "kp_per_s",
+            "ki_per_s2",
+            "max_drive_torque_nm",
+            "max_power_w",
+            "accel_events",
+            "brake_events",
+            "aeb_switch_events",
+            "aeb_switch",
+        },
+    )
     switch = tuple((te, v > 0.5) for te, v in _events(t, "aeb_switch_events", p))
     return DriverParams(
         set_speed_mps=set_speed_mps,
@@ -260,6 +299,7 @@ def _driver(data: dict[str, Any], set_speed_mps: float) -> DriverParams:
         max_drive_torque_nm=_num(t, "max_drive_torque_nm", p, 4000.0, lo=1.0, hi=5000.0),
         max_power_w=_num(t, "max_power_w", p, 150000.0, lo=1000.0, hi=1e6),
         release_delay_s=_num(t, "release_delay_s", p, 0.0, lo=0.0),
+        release_ramp_s=_num(t, "release_ramp_s", p, 0.3, lo=0.0, hi=10.0),
         keep_pushing=_bool(t, "keep_pushing", p, False),
         accel_events=_events(t, "accel_events", p),
         brake_events=_events(t, "brake_events", p),
@@ -302,8 +342,9 @@ def _faults(data: dict[str, Any]) -> tuple[FaultSpec, ...]:
             raise ScenarioError(f"{p}kind: {kind!r} is not one of {', '.join(FAULT_KINDS)}")
         msg = _str(f, "message", p)
         if msg not in MESSAGE_FIELDS:
-            raise ScenarioError(f"{p}message: {msg!r} is not a sensor message "
-                                f"({', '.join(MESSAGE_FIELDS)})")
+            raise ScenarioError(
+                f"{p}message: {msg!r} is not a sensor message ({', '.join(MESSAGE_FIELDS)})"
+            )
         start = _num(f, "start_s", p, lo=0.0)
         end = _num(f, "end_s", p, lo=start)
         fld: str | None = None
@@ -311,8 +352,9 @@ def _faults(data: dict[str, Any]) -> tuple[FaultSpec, ...]:
         if kind == "value":
             fld = _str(f, "field", p)
             if fld not in MESSAGE_FIELDS[msg]:
-                raise ScenarioError(f"{p}field: {fld!r} is not a field of {msg} "
-                                    f"({', '.join(MESSAGE_FIELDS[msg])})")
+                raise ScenarioError(
+                    f"{p}field: {fld!r} is not a field of {msg} ({', '.join(MESSAGE_FIELDS[msg])})"
+                )
             value = _num(f, "value", p)
         elif "field" in f or "value" in f:
             raise ScenarioError(f"{p}field: only a 'value' fault takes field and value")
@@ -333,17 +375,31 @@ def _state_list(t: dict[str, Any], key: str) -> tuple[str, ...]:
 def _expect(data: dict[str, Any]) -> Expectations:
     t = _table(data, "expect")
     p = "expect."
-    _check_keys(t, p, {"collision", "max_state", "states_seen", "states_not_seen",
-                       "no_braking", "fault_flags_seen", "min_gap_m"})
+    _check_keys(
+        t,
+        p,
+        {
+            "collision",
+            "max_state",
+            "states_seen",
+            "states_not_seen",
+            "no_braking",
+            "fault_flags_seen",
+            "min_gap_m",
+        },
+    )
     max_state = _str(t, "max_state", p) if "max_state" in t else None
     if max_state is not None and max_state not in STATE_NAMES[:4]:
-        raise ScenarioError(f"expect.max_state: {max_state!r} is not one of "
-                            f"{', '.join(STATE_NAMES[:4])}")
+        raise ScenarioError(
+            f"expect.max_state: {max_state!r} is not one of {', '.join(STATE_NAMES[:4])}"
+        )
     flags = t.get("fault_flags_seen")
-    if flags is not None and (isinstance(flags, bool) or not isinstance(flags, int)
-                              or not 0 < flags <= 255):
-        raise ScenarioError(f"expect.fault_flags_seen: must be an integer bit mask 1..255, "
-                            f"got {flags!r}")
+    if flags is not None and (
+        isinstance(flags, bool) or not isinstance(flags, int) or not 0 < flags <= 255
+    ):
+        raise ScenarioError(
+            f"expect.fault_flags_seen: must be an integer bit mask 1..255, got {flags!r}"
+        )
     return Expectations(
         collision=_bool(t, "collision", p) if "collision" in t else None,
         max_state=max_state,
@@ -370,8 +426,26 @@ def _aebd(data: dict[str, Any]) -> tuple[tuple[str, str, object], ...]:
 
 def parse_scenario(data: dict[str, Any], name: str, source: str = "") -> Scenario:
     """Validate a decoded TOML document into a :class:`Scenario` (``ScenarioError`` if bad)."""
-    _check_keys(data, "", {"name", "description", "duration_s", "ego", "lead", "road", "vehicle",
-                           "tyre", "hydraulics", "driver", "radar", "faults", "expect", "aebd"})
+    _check_keys(
+        data,
+        "",
+        {
+            "name",
+            "description",
+            "duration_s",
+            "ego",
+            "lead",
+            "road",
+            "vehicle",
+            "tyre",
+            "hydraulics",
+            "driver",
+            "radar",
+            "faults",
+            "expect",
+            "aebd",
+        },
+    )
     ego = _table(data, "ego")
     _check_keys(ego, "ego.", {"speed_kph", "speed_mps"})
     ego_speed = _speed(ego, "speed", "ego.")
@@ -420,8 +494,9 @@ def load_scenario(name_or_file: str) -> Scenario:
     else:
         res = resources.files("hil_sim") / "scenarios" / f"{name_or_file}.toml"
         if not res.is_file():
-            raise ScenarioError(f"{name_or_file}: unknown scenario (known: "
-                                f"{', '.join(builtin_names())})")
+            raise ScenarioError(
+                f"{name_or_file}: unknown scenario (known: {', '.join(builtin_names())})"
+            )
         text = res.read_text(encoding="utf-8")
         label, stem = f"{name_or_file}.toml", name_or_file
     try:

@@ -36,19 +36,34 @@ def run_scenario(
     mode: Mode = "lockstep",
     bus_name: str = "",
     db: AebDatabase | None = None,
-    after_clock: Callable[[], None] | None = None,
+    after_clock: Callable[[], object] | None = None,
     recorder: Recorder | None = None,
     options: LockstepOptions = DEFAULT_OPTIONS,
     progress: Callable[[int], None] | None = None,
+    controller_alive: Callable[[], bool] | None = None,
 ) -> RunResult:
     sim = Simulation(scenario, db)
     late = 0
     if mode == "lockstep":
-        log = run_lockstep(sim, bus, options, after_clock=after_clock, recorder=recorder,
-                           bus_name=bus_name, progress=progress)
+        log = run_lockstep(
+            sim,
+            bus,
+            options,
+            after_clock=after_clock,
+            recorder=recorder,
+            bus_name=bus_name,
+            progress=progress,
+            controller_alive=controller_alive,
+        )
     else:
-        log, late = run_realtime(sim, bus, recorder=recorder, bus_name=bus_name,
-                                 startup_timeout_s=options.startup_timeout_s, progress=progress)
+        log, late = run_realtime(
+            sim,
+            bus,
+            recorder=recorder,
+            bus_name=bus_name,
+            startup_timeout_s=options.startup_timeout_s,
+            progress=progress,
+        )
     report = build_report(sim, log)
     if mode == "realtime":
         report["late_ticks"] = late

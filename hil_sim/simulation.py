@@ -70,8 +70,12 @@ class Simulation:
         ego = self.ego
         ld = self.lead
         out: list[CanFrame] = []
-        truth = LeadTruth(self.lead_visible, self.gap_m, ld.speed_mps - ego.speed_mps,
-                          ld.accel_mps2 - ego.accel_mps2)
+        truth = LeadTruth(
+            self.lead_visible,
+            self.gap_m,
+            ld.speed_mps - ego.speed_mps,
+            ld.accel_mps2 - ego.accel_mps2,
+        )
         radar_msg = self.radar.measure(k, truth)
         enc = self.faults.encode
         if radar_msg is not None and (f := enc(radar_msg, t)) is not None:
@@ -79,8 +83,9 @@ class Simulation:
         wf, wr = ego.omega_front_radps, ego.omega_rear_radps
         if (f := enc(WheelSpeeds(wf, wf, wr, wr), t)) is not None:
             out.append(f)
-        em = EgoMotion(ego.speed_mps, ego.accel_mps2, self.hyd.pressure_mpa,
-                       self.scenario.road_grade_pct)
+        em = EgoMotion(
+            ego.speed_mps, ego.accel_mps2, self.hyd.pressure_mpa, self.scenario.road_grade_pct
+        )
         if (f := enc(em, t)) is not None:
             out.append(f)
         if k % POWERTRAIN_EVERY == 0:
@@ -102,31 +107,52 @@ class Simulation:
         sc = self.scenario
         t = self.t_s
         cmd = self.active_cmd
-        self.trace.record(t, self.ego, self.lead, self.gap_m, self.lead_visible, cmd,
-                          self.hyd.pressure_mpa, self.driver)
+        self.trace.record(
+            t,
+            self.ego,
+            self.lead,
+            self.gap_m,
+            self.lead_visible,
+            cmd,
+            self.hyd.pressure_mpa,
+            self.driver,
+        )
         dt = TICK_S
         self.driver = driver.step(
             self.driver,
             driver.DriverInputs(t, self.ego.speed_mps, cmd.brake_req_active, sc.road_grade_pct),
-            dt, sc.driver, sc.plant.vehicle)
+            dt,
+            sc.driver,
+            sc.plant.vehicle,
+        )
         p0 = self.hyd.pressure_mpa
         self.hyd = hydraulics.step(
             self.hyd,
-            hydraulics.HydraulicsInputs(cmd.pressure_req_mpa, cmd.brake_req_active,
-                                        self.driver.driver_pressure_mpa),
-            dt, sc.hydraulics)
+            hydraulics.HydraulicsInputs(
+                cmd.pressure_req_mpa, cmd.brake_req_active, self.driver.driver_pressure_mpa
+            ),
+            dt,
+            sc.hydraulics,
+        )
         self.ego = vehicle.step(
             self.ego,
-            vehicle.VehicleInputs(self.driver.drive_torque_nm, 0.5 * (p0 + self.hyd.pressure_mpa),
-                                  sc.road_grade_pct),
-            dt, sc.plant)
+            vehicle.VehicleInputs(
+                self.driver.drive_torque_nm, 0.5 * (p0 + self.hyd.pressure_mpa), sc.road_grade_pct
+            ),
+            dt,
+            sc.plant,
+        )
         self.lead = lead.step(self.lead, t, dt, sc.lead)
         self.tick += 1
         if sc.cut_in is not None and not self.lead_visible and self.t_s >= sc.cut_in.time_s:
             self.lead_visible = True
-            self.lead = lead.LeadState(self.ego.position_m + sc.cut_in.gap_m, self.lead.speed_mps,
-                                       self.lead.accel_mps2, self.lead.segment,
-                                       self.lead.segment_done)
+            self.lead = lead.LeadState(
+                self.ego.position_m + sc.cut_in.gap_m,
+                self.lead.speed_mps,
+                self.lead.accel_mps2,
+                self.lead.segment,
+                self.lead.segment_done,
+            )
         if self.lead_visible and self.gap_m <= 0.0:
             self.collision = True
             self.impact_speed_mps = self.ego.speed_mps - self.lead.speed_mps

@@ -9,7 +9,8 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ("collision", "collision"),
     ("min_gap_m", "min gap [m]"),
     ("min_ttc_star_s", "min TTC* [s]"),
-    ("first_brake_request_s", "brake from [s]"),
+    ("first_partial_s", "partial from [s]"),
+    ("first_brake_request_s", "pressure from [s]"),
     ("first_full_s", "FULL from [s]"),
     ("full_release_s", "FULL off [s]"),
     ("gap_lost_full_m", "gap lost FULL [m]"),
@@ -22,11 +23,28 @@ COLUMNS: tuple[tuple[str, str], ...] = (
 
 #: The paper's figures (section 3, Fig. 11 and 12), as (label, scenario, report key, value).
 PAPER: tuple[tuple[str, str, str, str], ...] = (
-    ("partial braking starts", "paper_partial", "first_brake_request_s", "~2.5 s"),
+    (
+        "partial braking starts (state PARTIAL_RECOVERY)",
+        "paper_partial",
+        "first_partial_s",
+        "~2.5 s",
+    ),
+    ("first brake pressure request", "paper_partial", "first_brake_request_s", "~2.5 s"),
     ("full braking in the partial scenario", "paper_partial", "first_full_s", "none"),
-    ("ego peak deceleration (lead: 2.55 m/s²)", "paper_partial", "peak_decel_mps2",
-     "well below the lead's"),
-    ("partial braking starts", "paper_full", "first_brake_request_s", "just after 0.5 s"),
+    (
+        "ego peak deceleration (lead: 2.55 m/s²)",
+        "paper_partial",
+        "peak_decel_mps2",
+        "well below the lead's",
+    ),
+    (
+        "partial braking starts (state PARTIAL_RECOVERY)",
+        "paper_full",
+        "first_partial_s",
+        "just after 0.5 s",
+    ),
+    ("first brake pressure request", "paper_full", "first_brake_request_s", "just after 0.5 s"),
+    ("full braking starts", "paper_full", "first_full_s", "~0.4 s after partial"),
     ("full braking after partial", "paper_full", "full_after_partial_s", "~0.4 s"),
     ("full braking released", "paper_full", "full_release_s", "~2.31 s"),
     ("gap lost during full braking", "paper_full", "gap_lost_full_m", "~2.4 m"),
@@ -84,14 +102,30 @@ def baseline_table(pairs: list[tuple[dict[str, Any], dict[str, Any]]], markdown:
     """The cubic pressure profile against the step baseline on the same scenarios."""
     rows = []
     for cubic, step in pairs:
-        rows.append([cubic["scenario"], _cell(cubic.get("peak_jerk_mps3")),
-                     _cell(step.get("peak_jerk_mps3")), _cell(cubic.get("rms_jerk_mps3")),
-                     _cell(step.get("rms_jerk_mps3")), _cell(cubic.get("peak_decel_mps2")),
-                     _cell(step.get("peak_decel_mps2")), _cell(cubic.get("min_gap_m")),
-                     _cell(step.get("min_gap_m"))])
-    header = ["scenario", "peak jerk cubic", "peak jerk step", "RMS jerk cubic",
-              "RMS jerk step", "peak decel cubic", "peak decel step", "min gap cubic",
-              "min gap step"]
+        rows.append(
+            [
+                cubic["scenario"],
+                _cell(cubic.get("peak_jerk_mps3")),
+                _cell(step.get("peak_jerk_mps3")),
+                _cell(cubic.get("rms_jerk_mps3")),
+                _cell(step.get("rms_jerk_mps3")),
+                _cell(cubic.get("peak_decel_mps2")),
+                _cell(step.get("peak_decel_mps2")),
+                _cell(cubic.get("min_gap_m")),
+                _cell(step.get("min_gap_m")),
+            ]
+        )
+    header = [
+        "scenario",
+        "peak jerk cubic",
+        "peak jerk step",
+        "RMS jerk cubic",
+        "RMS jerk step",
+        "peak decel cubic",
+        "peak decel step",
+        "min gap cubic",
+        "min gap step",
+    ]
     return _render(header, rows, markdown)
 
 
@@ -100,7 +134,8 @@ def _render(header: list[str], rows: list[list[str]], markdown: bool) -> str:
         lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         lines += ["| " + " | ".join(r) + " |" for r in rows]
         return "\n".join(lines)
-    widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h)
-              for i, h in enumerate(header)]
+    widths = [
+        max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(header)
+    ]
     fmt = "  ".join(f"{{:{w}}}" for w in widths)
     return "\n".join([fmt.format(*header)] + [fmt.format(*r) for r in rows])

@@ -27,9 +27,17 @@ class Trace:
     omega_front_radps: list[float] = field(default_factory=list)
     omega_rear_radps: list[float] = field(default_factory=list)
 
-    def record(self, t_s: float, ego: VehicleState, lead: LeadState, gap_m: float,
-               lead_visible: bool, cmd: AebBrakeCmd, pressure_mpa: float,
-               drv: DriverState) -> None:
+    def record(
+        self,
+        t_s: float,
+        ego: VehicleState,
+        lead: LeadState,
+        gap_m: float,
+        lead_visible: bool,
+        cmd: AebBrakeCmd,
+        pressure_mpa: float,
+        drv: DriverState,
+    ) -> None:
         self.t_s.append(t_s)
         self.ego_speed_mps.append(ego.speed_mps)
         self.ego_accel_mps2.append(ego.accel_mps2)

@@ -15,6 +15,7 @@ Usage: ``python tools/regen_golden.py [--out DIR] [--only NAME ...] [--ticks N]`
 from __future__ import annotations
 
 import argparse
+import gzip
 import logging
 import sys
 import uuid
@@ -68,7 +69,8 @@ def record(golden: Golden, out_dir: Path) -> Path:
     sim_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
     daemon_bus = open_bus("virtual", channel, {}, AEBD_RECEIVE_IDS)
     path = out_dir / f"{golden.name}.log.gz"
-    recorder = open_recorder(path, capacity=1 << 22)
+    text_path = out_dir / f"{golden.name}.tmp.log"
+    recorder = open_recorder(text_path, capacity=1 << 22)
     aebd_side = golden.side == "aebd"
     try:
         server = BusClockServer(
@@ -93,6 +95,9 @@ def record(golden: Golden, out_dir: Path) -> Path:
         )
     if run.error:
         raise SystemExit(f"{golden.name}: {run.error}")
+    # gzip without a timestamp in the header: an unchanged run gives identical bytes
+    path.write_bytes(gzip.compress(text_path.read_bytes(), compresslevel=9, mtime=0))
+    text_path.unlink()
     return path
 
 

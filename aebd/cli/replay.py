@@ -27,13 +27,24 @@ EXIT_BAD = 2
 
 _PROG = "aebd replay"
 
+DESCRIPTION = (
+    "Feed the logged input frames through the control cycle with the log's time as the "
+    "clock, as fast as possible; write the replayed frames with --out; with --compare, "
+    "check the replayed AEB_BRAKE_CMD/AEB_STATUS against the logged ones, bit for bit."
+)
+EPILOG = (
+    "exit status: 0 replayed (and identical), 1 the outputs diverge, 2 bad or unreadable "
+    "log, bad arguments, or nothing to compare. See docs/logs.md."
+)
+
 
 def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
     """Register ``replay`` on an ``argparse`` subparsers object (cantools style)."""
     parser: argparse.ArgumentParser = subparsers.add_parser(
         "replay",
         help="replay a CAN log through the controller offline (deterministic)",
-        description=__doc__.split("\n\n")[1] if __doc__ else None,
+        description=DESCRIPTION,
+        epilog=EPILOG,
     )
     _arguments(parser)
     parser.set_defaults(func=run, handler=run)
@@ -103,8 +114,6 @@ def run(args: argparse.Namespace) -> int:
         )
     except LogError as exc:
         return _error(str(exc))
-    except KeyboardInterrupt:
-        return _error("interrupted")
     for line in outcome.report_lines():
         print(line)
     if outcome.stopped_early and not outcome.frames_read:
@@ -116,7 +125,13 @@ def run(args: argparse.Namespace) -> int:
     for line in cmp.summary_lines():
         print(line)
     if cmp.frames_compared == 0:
-        return _error(f"{args.file}: no AEB_BRAKE_CMD/AEB_STATUS in the log to compare with")
+        if outcome.stats.outputs_logged == 0:
+            return _error(f"{args.file}: no AEB_BRAKE_CMD/AEB_STATUS in the log to compare with")
+        return _error(
+            f"{args.file}: {outcome.stats.outputs_logged} logged outputs but none paired with "
+            f"a replayed cycle ({outcome.stats.cycles} cycles on the {outcome.stats.clock} "
+            "clock): try another --clock"
+        )
     if cmp.first is not None:
         print(f"DIVERGED: {cmp.first.describe()}")
         return EXIT_DIVERGED
@@ -126,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m aebd.cli.replay``: the subcommand on its own."""
-    parser = argparse.ArgumentParser(prog=_PROG, description=__doc__)
+    parser = argparse.ArgumentParser(prog=_PROG, description=DESCRIPTION, epilog=EPILOG)
     _arguments(parser)
     return run(parser.parse_args(argv))
 

@@ -19,6 +19,10 @@ from dataclasses import dataclass
 
 #: Hard cap on the number of stored samples (a 2 ms radar over 0.2 s gives 100).
 MAX_LEAD_SAMPLES = 256
+#: At most this many samples enter the least-squares fit: with more, every k-th sample
+#: counting back from the newest (k = ceil(n / MAX_FIT_SAMPLES)); a 2 ms radar over 0.2 s
+#: then uses 25 of its 100 samples (replan time).
+MAX_FIT_SAMPLES = 32
 
 
 @dataclass(frozen=True, slots=True)
@@ -68,25 +72,6 @@ class LeadExtrapolation:
         return a
 
 
-def _solve3(m: list[list[float]], r: list[float]) -> tuple[float, float, float] | None:
-    """Gaussian elimination with partial pivoting on a 3x3 system; None if singular."""
-    a = [[*row, r[i]] for i, row in enumerate(m)]
-    tol = 1e-10 * max(abs(m[0][0]), abs(m[1][1]), abs(m[2][2]))
-    for col in range(3):
-        piv = max(range(col, 3), key=lambda i: abs(a[i][col]))
-        if abs(a[piv][col]) <= tol:
-            return None
-        a[col], a[piv] = a[piv], a[col]
-        for i in range(col + 1, 3):
-            f = a[i][col] / a[col][col]
-            for j in range(col, 4):
-                a[i][j] -= f * a[col][j]
-    x2 = a[2][3] / a[2][2]
-    x1 = (a[1][3] - a[1][2] * x2) / a[1][1]
-    x0 = (a[0][3] - a[0][1] * x1 - a[0][2] * x2) / a[0][0]
-    return x0, x1, x2
-
-
 def fit_lead(
     history: LeadHistory,
     t0_s: float,
@@ -101,8 +86,10 @@ def fit_lead(
     With two or more, the evaluation clamp is the observed range intersected with
     ``[accel_min_mps2, accel_max_mps2]``; ``bounded=False`` is the paper's literal
     extrapolation, clamped to the parameter range only (for comparisons).
-    Times are scaled by the window length for conditioning; a (near-)singular quadratic
-    system falls back to the linear fit.
+    The fit is anchored: it passes through the newest sample exactly (constrained least
+    squares on the others), so a plan starts from the measured lead acceleration. Times are
+    scaled by the window length for conditioning; a (near-)singular quadratic system falls
+    back to the anchored line.
     """
     times = history.times_s
     accels = history.accels_mps2
@@ -117,31 +104,37 @@ def fit_lead(
         if hi < lo:  # observations entirely outside the parameter range
             hi = lo
         accel_min_mps2, accel_max_mps2 = lo, hi
-    span_s = times[-1] - times[0]
+    if n > MAX_FIT_SAMPLES:  # every k-th sample, the newest included (order is irrelevant)
+        stride = -(-n // MAX_FIT_SAMPLES)
+        times = times[::-stride]
+        accels = accels[::-stride]
+        n = len(times)
+    newest = max(range(n), key=times.__getitem__)
+    t_n, a_n = times[newest], accels[newest]
+    span_s = max(times) - min(times)
     if span_s <= 0.0:
-        mean = sum(accels) / n
-        return LeadExtrapolation(mean, 0.0, 0.0, accel_min_mps2, accel_max_mps2)
+        return LeadExtrapolation(a_n, 0.0, 0.0, accel_min_mps2, accel_max_mps2)
+    # Anchored least squares: the polynomial passes through the newest sample exactly, so the
+    # plan starts from the measured lead acceleration (and hence the measured ego one), and
+    # the older samples set its slope and curvature. x = (t - t_n) / span, y = a - a_n.
     scale = 1.0 / span_s
-    s0 = float(n)
-    xs = [(t - t0_s) * scale for t in times]
-    x2s = [x * x for x in xs]
-    s1 = sum(xs)
-    s2 = sum(x2s)
-    s3 = sum([x2 * x for x2, x in zip(x2s, xs, strict=True)])
-    s4 = sum([x2 * x2 for x2 in x2s])
-    r0 = sum(accels)
-    r1 = sum([a * x for a, x in zip(accels, xs, strict=True)])
-    r2 = sum([a * x2 for a, x2 in zip(accels, x2s, strict=True)])
-    if n >= 3:
-        sol = _solve3([[s0, s1, s2], [s1, s2, s3], [s2, s3, s4]], [r0, r1, r2])
-        if sol is not None:
-            b0, b1, b2 = sol
-            return LeadExtrapolation(
-                b0, b1 * scale, b2 * scale * scale, accel_min_mps2, accel_max_mps2
-            )
-    det = s0 * s2 - s1 * s1
-    if abs(det) < 1e-300:
-        return LeadExtrapolation(r0 / n, 0.0, 0.0, accel_min_mps2, accel_max_mps2)
-    b1 = (s0 * r1 - s1 * r0) / det
-    b0 = (r0 - b1 * s1) / s0
-    return LeadExtrapolation(b0, b1 * scale, 0.0, accel_min_mps2, accel_max_mps2)
+    xs = [(t - t_n) * scale for t in times]
+    ys = [a - a_n for a in accels]
+    s2 = sum([x * x for x in xs])
+    s3 = sum([x * x * x for x in xs])
+    s4 = sum([x * x * x * x for x in xs])
+    r1 = sum([x * y for x, y in zip(xs, ys, strict=True)])
+    r2 = sum([x * x * y for x, y in zip(xs, ys, strict=True)])
+    det = s2 * s4 - s3 * s3
+    if n >= 3 and abs(det) > 1e-12 * s2 * s4:
+        c1 = (r1 * s4 - r2 * s3) / det
+        c2 = (s2 * r2 - s3 * r1) / det
+    else:
+        c1, c2 = r1 / s2, 0.0
+    # Shift from x (about t_n) to tau = t - t0: x = (tau + d) * scale with d = t0 - t_n.
+    k1 = c1 * scale
+    k2 = c2 * scale * scale
+    d = t0_s - t_n
+    return LeadExtrapolation(
+        a_n + k1 * d + k2 * d * d, k1 + 2.0 * k2 * d, k2, accel_min_mps2, accel_max_mps2
+    )

@@ -48,17 +48,17 @@ class WheelEnd:
 
 
 def clamp_ttc_slope(ttc_now_s: float, slope: float, params: ControllerParams) -> float:
-    """Clamp the finite-difference TTC slope to ``[-TTC0 / T, (ttc_max - TTC0) / T]``.
+    """Clamp the finite-difference TTC slope to ``[-TTC0 / T, +TTC0 / T]``.
 
     The lower bound keeps the Hermite TTC profile positive on the window (the profile is
     then ``>= TTC0 (1 - u)^2 (1 + u) + TTC_brake (3 u^2 - 2 u^3) > 0``), so that the gap ODE
-    never divides by zero; the upper bound keeps a jump from "no collision" (clamped to
-    ``ttc_max_s``) from asking for a nonsensical overshoot.
+    never divides by zero; the symmetric upper bound limits the overshoot a noisy positive
+    slope would ask for (at ``+TTC0 / T`` the profile peaks about 13 % above the straight
+    line). A non-finite slope takes the bound of its sign.
     """
-    alg = params.algorithm
-    t = alg.recovery_time_s
-    lo = -ttc_now_s / t
-    hi = max(alg.ttc_max_s - ttc_now_s, 0.0) / t
+    t = params.algorithm.recovery_time_s
+    hi = ttc_now_s / t
+    lo = -hi
     if not math.isfinite(slope):
         return lo if slope < 0.0 else hi
     return lo if slope < lo else (hi if slope > hi else slope)

@@ -222,8 +222,8 @@ class LogReader:
     def _python_can(self) -> Iterator[LogFrame]:
         try:
             reader = can.LogReader(self.path)
-        except (OSError, ValueError) as exc:
-            raise LogError(f"{self.path}: cannot read: {exc}") from None
+        except Exception as exc:  # python-can's readers raise anything on a bad header
+            raise LogError(f"{self.path}: cannot read: {type(exc).__name__}: {exc}") from None
         index = 0
         try:
             for msg in reader:

@@ -102,6 +102,9 @@ class Recorder:
         self._capacity = 0  # from now on rx/tx only count what they are given as dropped
         self._stop.set()
         self._thread.join(timeout_s)
+        if self._thread.is_alive():  # the disk is stuck: do not close under the writer's feet
+            self._fail(TimeoutError(f"the writer did not finish within {timeout_s:g} s"))
+            return
         try:
             self._sink.stop()
         except (OSError, ValueError) as exc:

@@ -111,6 +111,7 @@ class Comparator:
                 self._names[frame_id] = str(dbc.get_message_by_frame_id(frame_id).name)
             except KeyError:
                 self._names[frame_id] = f"{frame_id:#05x}"
+        self._layouts = {i: _layout(dbc, i) for i in output_ids}
         self._max_pending = max_pending
         self._logged: dict[int, _Side] = {i: _Side() for i in output_ids}
         self._replayed: dict[int, _Side] = {i: _Side() for i in output_ids}
@@ -189,12 +190,21 @@ class Comparator:
         if logged == replayed:
             return
         self._mismatched[name] += 1
-        diffs = self._signal_diffs(arbitration_id, logged, replayed)
-        for signal, _, _ in diffs:
-            self._by_signal[f"{name}.{signal}"] += 1
-        if self._first is None:
+        if self._first is None:  # values (a full decode) only for the first divergence
+            diffs = self._signal_diffs(arbitration_id, logged, replayed)
             signal, log_value, rep_value = diffs[0]
             self._first = Divergence(name, signal, log_value, rep_value, where)
+        for signal in self._changed_signals(arbitration_id, logged, replayed):
+            self._by_signal[f"{name}.{signal}"] += 1
+
+    def _changed_signals(self, arbitration_id: int, logged: bytes, replayed: bytes) -> list[str]:
+        """Signals whose bits differ (bit masks from the DBC: cheap on long divergences)."""
+        layout = self._layouts.get(arbitration_id)
+        if layout is None or len(logged) != len(replayed):
+            return ["payload"]
+        xor = int.from_bytes(logged, "little") ^ int.from_bytes(replayed, "little")
+        changed = [n for n, shift, mask in layout if (xor >> shift) & mask]
+        return changed or ["payload"]
 
     def _signal_diffs(
         self, arbitration_id: int, logged: bytes, replayed: bytes
@@ -214,6 +224,20 @@ class Comparator:
             if a.get(n) != b.get(n)
         ]
         return diffs or [("payload", logged.hex().upper(), replayed.hex().upper())]
+
+
+def _layout(dbc: Any, frame_id: int) -> list[tuple[str, int, int]] | None:
+    """(signal, shift, mask) on the little-endian payload word, meaningful signals first and
+    CRC/COUNTER last; None if the message is not in the DBC or not all Intel order."""
+    try:
+        message = dbc.get_message_by_frame_id(frame_id)
+    except KeyError:
+        return None
+    if any(sig.byte_order != "little_endian" for sig in message.signals):
+        return None
+    layout = [(sig.name, sig.start, (1 << sig.length) - 1) for sig in message.signals]
+    layout.sort(key=lambda entry: entry[0] in ("CRC", "COUNTER"))
+    return layout
 
 
 def _show(message: Any, signal: str, value: object) -> str:

@@ -1,7 +1,7 @@
 """Deterministic offline replay: logged input frames through the control cycle, log time as
 the clock, as fast as the CPU goes.
 
-Clock (``ClockMode``), chosen by :func:`detect_clock` from the first SIM_CLOCK or
+Clock (``ClockMode``), chosen by :func:`detect_log` from the first SIM_CLOCK or
 AEB_BRAKE_CMD in the log, or given:
 
 * ``lockstep``: one cycle per new SIM_CLOCK tick at ``k * SIM_PERIOD_US`` (ICD lockstep: a
@@ -17,10 +17,12 @@ AEB_BRAKE_CMD in the log, or given:
 * ``fixed``: one cycle every ``period_s`` of log time from the first frame, on the input
   frames stamped at or before the cycle time.
 
-Input frames are fed with their log timestamp (lockstep: see :data:`LOCKSTEP_FRAME_TIME`).
+Input frames are fed with their log timestamp (lockstep: with the tick's time).
 AEB_BRAKE_CMD and AEB_STATUS in the log are AEBD's outputs (told by identifier: candump
-stores no direction) and go to the comparator, never to the controller; identifiers the DBC
-does not know are counted and skipped.
+stores no direction, and hil_sim marks them as received) and go to the comparator, never to
+the controller, except in a log aebd recorded itself (``aebd_side``), where those marked as
+received are someone else's and are fed as inputs. Identifiers the DBC does not know are
+counted and skipped.
 """
 
 from __future__ import annotations
@@ -74,6 +76,7 @@ class ReplayStats:
     """What a replay did (mutable while it runs; read it afterwards)."""
 
     clock: ClockMode
+    aebd_side: bool = False
     cycles: int = 0
     inputs_fed: int = 0
     outputs_logged: int = 0
@@ -97,15 +100,36 @@ class ReplayStats:
             self.notes.append(text)
 
 
-def detect_clock(frames: Iterable[LogFrame]) -> ClockMode:
-    """``lockstep`` if a SIM_CLOCK comes before any AEB_BRAKE_CMD, ``outputs`` if an
-    AEB_BRAKE_CMD comes first, ``fixed`` if the log has neither (reads until it knows)."""
+@dataclass(frozen=True, slots=True)
+class LogKind:
+    """What a first pass over a log tells: the clock, and whether AEBD recorded it.
+
+    ``aebd_side``: the log's first AEB_BRAKE_CMD is marked as sent (python-can's `` T``, or
+    Tx in .asc/.blf), so the log was written by aebd's own recorder, and frames with AEBD's
+    identifiers marked as received are someone else's (impersonation, fault bit 7): inputs.
+    In every other log (hil_sim's, candump's) AEBD's identifiers are outputs.
+    """
+
+    clock: ClockMode
+    aebd_side: bool
+
+
+def detect_log(frames: Iterable[LogFrame]) -> LogKind:
+    """The clock (``lockstep`` if a SIM_CLOCK comes before any AEB_BRAKE_CMD, ``outputs`` if
+    an AEB_BRAKE_CMD comes first, ``fixed`` if neither) and the recorder's side; reads until
+    the first AEB_BRAKE_CMD (the whole log when there is none)."""
+    clock: ClockMode | None = None
     for frame in frames:
-        if frame.arbitration_id == SIM_CLOCK_ID:
-            return "lockstep"
-        if frame.arbitration_id == BRAKE_CMD_ID:
-            return "outputs"
-    return "fixed"
+        if frame.arbitration_id == SIM_CLOCK_ID and clock is None:
+            clock = "lockstep"
+        elif frame.arbitration_id == BRAKE_CMD_ID:
+            return LogKind(clock or "outputs", frame.is_rx is False)
+    return LogKind(clock or "fixed", False)
+
+
+def detect_clock(frames: Iterable[LogFrame]) -> ClockMode:
+    """The clock of :func:`detect_log`."""
+    return detect_log(frames).clock
 
 
 class Replay:
@@ -121,7 +145,10 @@ class Replay:
         period_s: float = 0.002,
         out: FrameSink | None = None,
         comparator: Comparator | None = None,
+        aebd_side: bool = False,
     ) -> None:
+        """``aebd_side``: the log is aebd's own (see :class:`LogKind`): frames with AEBD's
+        identifiers marked as received are fed to the cycle as inputs."""
         if clock not in CLOCK_MODES:
             raise ValueError(f"clock = {clock!r}: must be one of {', '.join(CLOCK_MODES)}")
         self._db = db
@@ -130,10 +157,11 @@ class Replay:
         self._period_s = period_s
         self._out = out
         self._cmp = comparator
+        self._aebd_side = aebd_side
         self._known_inputs = frozenset(
             i for i in db.by_id if i not in AEBD_OUTPUT_IDS and i != SIM_CLOCK_ID
         )
-        self.stats = ReplayStats(clock)
+        self.stats = ReplayStats(clock, aebd_side)
 
     # -- shared pieces -----------------------------------------------------------------
 
@@ -169,6 +197,8 @@ class Replay:
         if fid in self._known_inputs:
             return "input"
         if fid in AEBD_OUTPUT_IDS:
+            if self._aebd_side and frame.is_rx:
+                return "input"  # a frame with our identifier that we did not send
             return "output"
         if fid == SIM_CLOCK_ID:
             return "clock"

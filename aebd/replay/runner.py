@@ -10,7 +10,7 @@ from aebd.codec import AebDatabase
 from aebd.config import AebdConfig
 from aebd.logs import AEBD_OUTPUT_IDS, LogError, LogReader, SyncWriter, open_log, open_writer
 from aebd.replay.compare import Comparator, Comparison
-from aebd.replay.engine import ClockMode, Replay, ReplayStats, detect_clock
+from aebd.replay.engine import ClockMode, Replay, ReplayStats, detect_log
 from aebd.runtime.cycle import ControlCycle
 
 
@@ -30,12 +30,17 @@ class ReplayOutcome:
 
     def report_lines(self) -> list[str]:
         s = self.stats
-        lines = [
-            f"{self.path}: {self.frames_read} frames ({self.lines_read} lines), clock "
-            f"{s.clock}, {s.cycles} cycles over {s.span_s:.3f} s of log, {s.inputs_fed} "
-            f"inputs fed, {s.outputs_logged} logged outputs, {s.repeated_ticks} repeated "
-            f"ticks, {s.unknown_id_frames} frames with unknown ids skipped",
-        ]
+        side = "recorded by aebd, " if s.aebd_side else ""
+        head = (
+            f"{self.path}: {self.frames_read} frames ({self.lines_read} lines), {side}"
+            f"clock {s.clock}, {s.cycles} cycles over {s.span_s:.3f} s of log"
+        )
+        counts = (
+            f"{s.inputs_fed} inputs fed, {s.outputs_logged} logged outputs, "
+            f"{s.repeated_ticks} repeated ticks, "
+            f"{s.unknown_id_frames} frames with unknown ids skipped"
+        )
+        lines = [f"{head}, {counts}"]
         if self.skipped:
             reasons = ", ".join(f"{k}: {v}" for k, v in sorted(self.skipped_by_reason.items()))
             lines.append(f"{self.skipped} lines/frames skipped ({reasons})")
@@ -62,12 +67,12 @@ def replay_file(
 ) -> ReplayOutcome:
     """Replay ``path``; :class:`LogError` (one line) if the log is unusable.
 
-    The clock is detected in a first streaming pass (which stops at the first SIM_CLOCK or
-    AEB_BRAKE_CMD) unless given. ``out`` gets the fed input frames and the replayed outputs.
+    A first streaming pass (:func:`detect_log`, which stops at the first AEB_BRAKE_CMD) finds
+    the clock, unless given, and whether aebd recorded the log itself. ``out`` gets the fed
+    input frames and the replayed outputs.
     """
     path = Path(path)
-    if clock is None:
-        clock = detect_clock(_reader(path, 0))
+    kind = detect_log(_reader(path, 0))
     reader = _reader(path, max_reported)
     comparator = Comparator(db.dbc, AEBD_OUTPUT_IDS) if compare else None
     writer = SyncWriter(open_writer(out)) if out is not None else None
@@ -75,14 +80,17 @@ def replay_file(
     engine = Replay(
         db,
         cycle,
-        clock,
+        clock or kind.clock,
         status_period_cycles=config.runtime.status_period_cycles,
         period_s=config.controller.algorithm.control_period_s,
         out=writer,
         comparator=comparator,
+        aebd_side=kind.aebd_side,
     )
     try:
         stats = engine.run(reader)
+    except OSError as exc:  # reading errors are LogError already: this is --out
+        raise LogError(f"{out}: write error: {exc.strerror or exc}") from None
     finally:
         if writer is not None:
             try:
@@ -90,7 +98,8 @@ def replay_file(
             except OSError as exc:
                 raise LogError(f"{out}: write error: {exc.strerror or exc}") from None
     if reader.frames == 0:
-        detail = f" (first problem: {reader.issues[0]})" if reader.issues else ""
+        first = reader.stopped_early or (reader.issues[0] if reader.issues else None)
+        detail = f" (first problem: {first})" if first else ""
         raise LogError(f"{path}: no usable frames in {reader.lines} lines{detail}")
     return ReplayOutcome(
         path=path,

@@ -47,6 +47,9 @@ class SynthScenario:
     wheel_radius_m: float = 0.353
     status_period_cycles: int = 10
     with_answers: bool = True  # False: only the simulator's frames (plain candump style)
+    #: ticks at which someone else sends an AEB_BRAKE_CMD (impersonation, fault bit 7); it is
+    #: logged as received, as aebd's own recorder would
+    impersonate_ticks: tuple[int, ...] = ()
 
 
 def synth_frames(
@@ -55,6 +58,7 @@ def synth_frames(
     """The log of the toy closed loop, frame by frame (``line`` numbers from 1)."""
     sc = scenario
     enc = Encoder(db)
+    intruder = Encoder(db)
     cycle = ControlCycle(config or AebdConfig(), db) if sc.with_answers else None
     dt_s = sc.period_us / 1e6
     ego_v, lead_v, gap, pressure, req_mpa = sc.ego_speed_mps, sc.lead_speed_mps, sc.gap_m, 0.0, 0.0
@@ -81,8 +85,10 @@ def synth_frames(
             sensors.append(Powertrain(drive_torque_nm=0.0, accel_pedal_pct=0.0))
         if k % 10 == 0:
             sensors.append(DriverInput(brake_pedal=False, aeb_switch_on=True))
+        if k in sc.impersonate_ticks:
+            sensors.append(AebBrakeCmd(pressure_req_mpa=8.0, brake_req_active=True, mode=3))
         for msg in sensors:
-            frame = enc.encode(msg)
+            frame = intruder.encode(msg) if isinstance(msg, AebBrakeCmd) else enc.encode(msg)
             line += 1
             yield LogFrame(t_s, frame.arbitration_id, frame.data, line, True)
             if cycle is not None:

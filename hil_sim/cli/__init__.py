@@ -8,6 +8,7 @@ or scenario error (one line naming the key and the reason); 3 expectations not m
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
@@ -16,7 +17,8 @@ from hil_sim.cli import closed_loop_cmd, list_cmd, run_cmd, sweep_cmd
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="hil_sim", description="Hardware-in-the-loop simulator for aebd (talks CAN only).")
+        prog="hil_sim", description="Hardware-in-the-loop simulator for aebd (talks CAN only)."
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for module in (run_cmd, closed_loop_cmd, sweep_cmd, list_cmd):
         module.add_subparser(sub)
@@ -33,5 +35,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         code: int = args.func(args)
     except KeyboardInterrupt:
         print("hil_sim: interrupted", file=sys.stderr)
+        return 1
+    except BrokenPipeError:  # e.g. `hil_sim list | head`
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
         return 1
     return code

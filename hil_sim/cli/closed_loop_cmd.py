@@ -22,15 +22,26 @@ from hil_sim.scenario import ScenarioError, load_scenario
 
 def add_subparser(sub: Any) -> None:
     p: argparse.ArgumentParser = sub.add_parser(
-        "closed-loop", help="spawn 'aebd run --clock bus' and run one scenario against it",
+        "closed-loop",
+        help="spawn 'aebd run --clock bus' and run one scenario against it",
         description="Spawn aebd (python -m aebd run --clock bus) on socketcan vcan0 where it "
         "works, else on udp_multicast on this host (hop_limit=0, a fresh group), run the "
-        "scenario in lockstep, write the report and figure, stop aebd with SIGTERM.")
+        "scenario in lockstep, write the report and figure, stop aebd with SIGTERM.",
+    )
     p.add_argument("--scenario", required=True, metavar="NAME_OR_FILE")
-    p.add_argument("--aebd-config", type=Path, metavar="FILE",
-                   help="aebd configuration (e.g. [algorithm] pressure_profile = \"step\")")
-    p.add_argument("--out", type=Path, default=Path("hil_sim_out"), metavar="DIR",
-                   help="where the report, figure and aebd log go (default hil_sim_out)")
+    p.add_argument(
+        "--aebd-config",
+        type=Path,
+        metavar="FILE",
+        help='aebd configuration (e.g. [algorithm] pressure_profile = "step")',
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("hil_sim_out"),
+        metavar="DIR",
+        help="where the report, figure and aebd log go (default hil_sim_out)",
+    )
     p.add_argument("--no-plot", action="store_true", help="skip the figure")
     add_timing_arguments(p)
     p.set_defaults(func=_run)
@@ -49,6 +60,9 @@ def _run(args: argparse.Namespace) -> int:
     except ClosedLoopError as e:
         err(str(e))
         return EXIT_FAIL
+    except OSError as e:
+        err(f"cannot write to {args.out}: {e.strerror or e}")
+        return EXIT_FAIL
     print(f"bus: {res.bus.describe()} ({res.bus_reason})")
     if res.result is None:
         err("no result")
@@ -59,6 +73,9 @@ def _run(args: argparse.Namespace) -> int:
     if rep["error"]:
         err(rep["error"])
         print(f"aebd log: {res.daemon_log}")
+        tail = res.daemon_tail
+        if tail:
+            print(tail)
     if res.daemon_problem:
         err(res.daemon_problem)
         code = EXIT_FAIL

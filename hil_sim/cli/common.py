@@ -15,22 +15,43 @@ def err(text: str) -> None:
 
 
 def add_bus_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--interface", metavar="NAME",
-                   help="python-can interface: socketcan, virtual, udp_multicast, ...")
+    p.add_argument(
+        "--interface",
+        metavar="NAME",
+        help="python-can interface: socketcan, virtual, udp_multicast, ...",
+    )
     p.add_argument("--channel", metavar="NAME", help="channel of the interface, e.g. vcan0")
-    p.add_argument("--bus-arg", action="append", default=[], metavar="KEY=VALUE",
-                   help="keyword for can.Bus (int, float, bool where it looks like one); "
-                   "repeatable")
+    p.add_argument(
+        "--bus-arg",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="keyword for can.Bus (int, float, bool where it looks like one); repeatable",
+    )
 
 
 def add_timing_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--timeout", type=float, default=0.02, metavar="S",
-                   help="lockstep: wait this long for an answer before re-sending SIM_CLOCK "
-                   "(default 0.02)")
-    p.add_argument("--retries", type=int, default=25, metavar="N",
-                   help="lockstep: SIM_CLOCK re-sends per tick before giving up (default 10)")
-    p.add_argument("--startup-timeout", type=float, default=15.0, metavar="S",
-                   help="wait this long for the controller's first answer (default 15)")
+    p.add_argument(
+        "--timeout",
+        type=float,
+        default=0.02,
+        metavar="S",
+        help="lockstep: wait this long for an answer before re-sending SIM_CLOCK (default 0.02)",
+    )
+    p.add_argument(
+        "--retries",
+        type=int,
+        default=25,
+        metavar="N",
+        help="lockstep: SIM_CLOCK re-sends per tick before giving up (default 10)",
+    )
+    p.add_argument(
+        "--startup-timeout",
+        type=float,
+        default=15.0,
+        metavar="S",
+        help="wait this long for the controller's first answer (default 15)",
+    )
 
 
 def expectations_code(report: dict[str, Any]) -> int:

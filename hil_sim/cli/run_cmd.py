@@ -25,22 +25,42 @@ from hil_sim.session import RECEIVE_IDS, run_scenario, write_report
 
 def add_subparser(sub: Any) -> None:
     p: argparse.ArgumentParser = sub.add_parser(
-        "run", help="run one scenario against a controller on the bus",
+        "run",
+        help="run one scenario against a controller on the bus",
         description="Run one scenario against aebd on the given bus (start aebd yourself: "
-        "'aebd run --clock bus' for --lockstep, '--clock monotonic' for --realtime).")
-    p.add_argument("--scenario", required=True, metavar="NAME_OR_FILE",
-                   help="built-in scenario name (see 'hil_sim list') or a TOML file")
+        "'aebd run --clock bus' for --lockstep, '--clock monotonic' for --realtime).",
+    )
+    p.add_argument(
+        "--scenario",
+        required=True,
+        metavar="NAME_OR_FILE",
+        help="built-in scenario name (see 'hil_sim list') or a TOML file",
+    )
     add_bus_arguments(p)
     mode = p.add_mutually_exclusive_group()
-    mode.add_argument("--lockstep", dest="mode", action="store_const", const="lockstep",
-                      help="simulator is the clock master, SIM_CLOCK per tick (default)")
-    mode.add_argument("--realtime", dest="mode", action="store_const", const="realtime",
-                      help="500 Hz on the monotonic clock; controller on its own clock")
+    mode.add_argument(
+        "--lockstep",
+        dest="mode",
+        action="store_const",
+        const="lockstep",
+        help="simulator is the clock master, SIM_CLOCK per tick (default)",
+    )
+    mode.add_argument(
+        "--realtime",
+        dest="mode",
+        action="store_const",
+        const="realtime",
+        help="500 Hz on the monotonic clock; controller on its own clock",
+    )
     p.set_defaults(mode="lockstep")
     p.add_argument("--report", type=Path, metavar="FILE.json", help="write the JSON report")
     p.add_argument("--plot", type=Path, metavar="FILE.png", help="write the figure")
-    p.add_argument("--log", type=Path, metavar="FILE",
-                   help="record every frame sent and received (.log candump, .asc, .blf)")
+    p.add_argument(
+        "--log",
+        type=Path,
+        metavar="FILE",
+        help="record every frame sent and received (.log candump, .asc, .blf)",
+    )
     add_timing_arguments(p)
     p.set_defaults(func=_run)
 
@@ -73,9 +93,14 @@ def _run(args: argparse.Namespace) -> int:
                 err(str(e))
                 return EXIT_USAGE
         opts = LockstepOptions(args.timeout, args.retries, args.startup_timeout)
-        result = run_scenario(scenario, bus, args.mode,
-                              bus_name=f"{args.interface}:{args.channel}", recorder=recorder,
-                              options=opts)
+        result = run_scenario(
+            scenario,
+            bus,
+            args.mode,
+            bus_name=f"{args.interface}:{args.channel}",
+            recorder=recorder,
+            options=opts,
+        )
     finally:
         if recorder is not None:
             recorder.close()
@@ -84,11 +109,15 @@ def _run(args: argparse.Namespace) -> int:
     print(summary_line(rep))
     if rep["error"]:
         err(rep["error"])
-    if args.report is not None:
-        write_report(rep, args.report)
-    if args.plot is not None:
-        from hil_sim.plot import plot_run
+    try:
+        if args.report is not None:
+            write_report(rep, args.report)
+        if args.plot is not None:
+            from hil_sim.plot import plot_run
 
-        plot_run(result.sim, result.log, args.plot)
+            plot_run(result.sim, result.log, args.plot)
+    except OSError as e:
+        err(f"cannot write output: {e.strerror or e}: {e.filename or ''}")
+        return EXIT_FAIL
     print_outputs(args.report, args.plot)
     return expectations_code(rep)

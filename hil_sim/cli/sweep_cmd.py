@@ -26,16 +26,25 @@ from hil_sim.tables import baseline_table, paper_table, sweep_table
 
 def add_subparser(sub: Any) -> None:
     p: argparse.ArgumentParser = sub.add_parser(
-        "sweep", help="run many scenarios (each with a spawned aebd) and print one table")
-    p.add_argument("--scenario", action="append", default=[], metavar="NAME_OR_FILE",
-                   help="repeatable; default: every built-in scenario")
+        "sweep", help="run many scenarios (each with a spawned aebd) and print one table"
+    )
+    p.add_argument(
+        "--scenario",
+        action="append",
+        default=[],
+        metavar="NAME_OR_FILE",
+        help="repeatable; default: every built-in scenario",
+    )
     p.add_argument("--aebd-config", type=Path, metavar="FILE", help="aebd configuration")
     p.add_argument("--out", type=Path, default=Path("hil_sim_out"), metavar="DIR")
     p.add_argument("--markdown", action="store_true", help="print Markdown tables")
     p.add_argument("--plot", action="store_true", help="also write a figure per scenario")
-    p.add_argument("--compare-step", action="store_true",
-                   help="run the paper scenarios again with [algorithm] pressure_profile = "
-                   "\"step\" (the stiff baseline) and print the jerk comparison")
+    p.add_argument(
+        "--compare-step",
+        action="store_true",
+        help="run the paper scenarios again with [algorithm] pressure_profile = "
+        '"step" (the stiff baseline) and print the jerk comparison',
+    )
     add_timing_arguments(p)
     p.set_defaults(func=_run)
 
@@ -59,7 +68,7 @@ def _run(args: argparse.Namespace) -> int:
     for sc, job_cfg, tag in tqdm(jobs, desc="sweep", unit="run", leave=False):
         try:
             res = run_closed_loop(sc, args.out, job_cfg, options=opts, plot=args.plot, tag=tag)
-        except ClosedLoopError as e:
+        except (ClosedLoopError, OSError) as e:
             tqdm.write(f"hil_sim: {sc.name}: {e}", file=sys.stderr)
             code = EXIT_FAIL
             continue
@@ -72,14 +81,15 @@ def _run(args: argparse.Namespace) -> int:
             continue
         reports.append(rep)
         if rep["error"] or res.daemon_problem:
-            tqdm.write(f"hil_sim: {sc.name}: {rep['error'] or res.daemon_problem}",
-                       file=sys.stderr)
+            tqdm.write(f"hil_sim: {sc.name}: {rep['error'] or res.daemon_problem}", file=sys.stderr)
             code = EXIT_FAIL
         elif not rep["expectations_met"] and code == EXIT_OK:
             code = EXIT_EXPECT
     bus = reports[0]["bus"] if reports else "-"
-    print(f"{len(reports)} scenarios, lockstep, each against its own aebd ({bus} or alike)"
-          + (f", aebd config {args.aebd_config}" if args.aebd_config else ""))
+    print(
+        f"{len(reports)} scenarios, lockstep, each against its own aebd ({bus} or alike)"
+        + (f", aebd config {args.aebd_config}" if args.aebd_config else "")
+    )
     print()
     print(sweep_table(reports, args.markdown))
     paper = paper_table(reports, args.markdown)

@@ -5,7 +5,9 @@ feed-forward of the resistances holds ``set_speed_mps``: drive torque at the whe
 ``T = r (D_a(v*) + F_rr(v*) + m g sin(theta) + m (kp e + ki int(e)))``, clamped to
 ``[0, T_lim(v)]`` with ``T_lim = min(max_drive_torque_nm, max_power_w r / v)``;
 ``ACCEL_PEDAL = 100 T / T_lim``. After the first request, the driver
-lifts off ``release_delay_s`` later (or keeps pushing, ``keep_pushing``). Scripted events
+lifts off ``release_delay_s`` later, the drive torque ramping to zero over ``release_ramp_s``
+(0.3 s: a foot leaving the pedal and the engine torque following; a step would be a jerk the
+controller did not cause), or keeps pushing (``keep_pushing``). Scripted events
 override: accelerator (time, %), brake pedal (time, MPa; > 0 means pressed), AEB switch
 (time, on).
 """
@@ -31,6 +33,7 @@ class DriverParams:
     max_drive_torque_nm: float = 4000.0  # at the wheels, low gear
     max_power_w: float = 150000.0  # at the wheels: the torque limit is min(T_max, P r / v)
     release_delay_s: float = 0.0
+    release_ramp_s: float = 0.3  # lifting off the pedal: drive torque ramps to 0 in this time
     keep_pushing: bool = False
     accel_events: tuple[tuple[float, float], ...] = ()  # (t_s, pedal_pct)
     brake_events: tuple[tuple[float, float], ...] = ()  # (t_s, pressure_mpa)
@@ -42,6 +45,8 @@ class DriverParams:
             raise ValueError(f"max_drive_torque_nm = {self.max_drive_torque_nm!r}: must be > 0")
         if not self.max_power_w > 0.0:
             raise ValueError(f"max_power_w = {self.max_power_w!r}: must be > 0")
+        if not self.release_ramp_s >= 0.0:
+            raise ValueError(f"release_ramp_s = {self.release_ramp_s!r}: must be >= 0")
         if not self.release_delay_s >= 0.0:
             raise ValueError(f"release_delay_s = {self.release_delay_s!r}: must be >= 0")
         for name in ("accel_events", "brake_events", "aeb_switch_events"):
@@ -59,6 +64,7 @@ class DriverState:
     brake_pedal: bool = False
     driver_pressure_mpa: float = 0.0
     aeb_switch_on: bool = True
+    lift_off_torque_nm: float = math.nan  # drive torque when the driver began to lift off
 
 
 @dataclass(frozen=True, slots=True)
@@ -85,39 +91,57 @@ def torque_limit_nm(speed_mps: float, params: DriverParams, vehicle: VehiclePara
     return min(params.max_drive_torque_nm, power_limited)
 
 
-def initial_state(params: DriverParams, vehicle: VehicleParams,
-                  grade_pct: float = 0.0) -> DriverState:
+def initial_state(
+    params: DriverParams, vehicle: VehicleParams, grade_pct: float = 0.0
+) -> DriverState:
     limit = torque_limit_nm(params.set_speed_mps, params, vehicle)
     torque = _feedforward_nm(params.set_speed_mps, vehicle, grade_pct)
     torque = min(max(torque, 0.0), limit)
-    return DriverState(drive_torque_nm=torque, accel_pedal_pct=100.0 * torque / limit,
-                       aeb_switch_on=params.aeb_switch_initial)
+    return DriverState(
+        drive_torque_nm=torque,
+        accel_pedal_pct=100.0 * torque / limit,
+        aeb_switch_on=params.aeb_switch_initial,
+    )
 
 
 @functools.lru_cache(maxsize=64)
 def _feedforward_nm(speed_mps: float, vehicle: VehicleParams, grade_pct: float) -> float:
     """Wheel torque balancing drag, rolling resistance and grade at ``speed_mps`` (cached)."""
     grade_n = vehicle.mass_kg * vehicle.gravity_mps2 * math.sin(math.atan(grade_pct / 100.0))
-    force = drag_force_n(speed_mps, vehicle) + rolling_resistance_force_n(
-        speed_mps, vehicle, grade_pct) + grade_n
+    force = (
+        drag_force_n(speed_mps, vehicle)
+        + rolling_resistance_force_n(speed_mps, vehicle, grade_pct)
+        + grade_n
+    )
     return vehicle.rolling_radius_m * force
 
 
-def step(state: DriverState, inputs: DriverInputs, dt_s: float, params: DriverParams,
-         vehicle: VehicleParams) -> DriverState:
+def step(
+    state: DriverState,
+    inputs: DriverInputs,
+    dt_s: float,
+    params: DriverParams,
+    vehicle: VehicleParams,
+) -> DriverState:
     t = inputs.t_s
     first = state.first_request_s
     if inputs.brake_request_active and not math.isfinite(first):
         first = t
     integral = state.integral_m
     released = (not params.keep_pushing) and t >= first + params.release_delay_s
+    lift_off = state.lift_off_torque_nm
+    if released and math.isnan(lift_off):
+        lift_off = state.drive_torque_nm
     scripted = _latest(params.accel_events, t)
     limit = torque_limit_nm(inputs.speed_mps, params, vehicle)
     if scripted is not None:
         pedal = min(max(scripted, 0.0), 100.0)
         torque = limit * pedal / 100.0
     elif released:
-        torque, pedal = 0.0, 0.0
+        t_off = t - first - params.release_delay_s
+        frac = 1.0 - t_off / params.release_ramp_s if params.release_ramp_s > 0.0 else 0.0
+        torque = max(frac, 0.0) * lift_off
+        pedal = 100.0 * torque / limit
     else:
         err = params.set_speed_mps - inputs.speed_mps
         ff = _feedforward_nm(params.set_speed_mps, vehicle, inputs.road_grade_pct)
@@ -131,4 +155,6 @@ def step(state: DriverState, inputs: DriverInputs, dt_s: float, params: DriverPa
     brake_mpa = max(brake, 0.0) if brake is not None else 0.0
     switch = _latest(params.aeb_switch_events, t)
     switch_on = params.aeb_switch_initial if switch is None else switch
-    return DriverState(integral, first, torque, pedal, brake_mpa > 0.0, brake_mpa, switch_on)
+    return DriverState(
+        integral, first, torque, pedal, brake_mpa > 0.0, brake_mpa, switch_on, lift_off
+    )

@@ -114,10 +114,30 @@ def step(
         f_rr = rolling_resistance_force_n(v, veh, inputs.road_grade_pct)
         trr_f = r * f_rr * load_f / load_sum if load_sum > 0.0 else 0.0
         trr_r = r * f_rr * load_r / load_sum if load_sum > 0.0 else 0.0
-        wf, fb_f = wheel_step(wf, v, 0.5 * load_f, 0.5 * (td_front - trr_f), brake_wheel_nm, h,
-                              inertia, r, tyre, params.slip_floor_mps)
-        wr, fb_r = wheel_step(wr, v, 0.5 * load_r, 0.5 * (td_rear - trr_r), brake_wheel_nm, h,
-                              inertia, r, tyre, params.slip_floor_mps)
+        wf, fb_f = wheel_step(
+            wf,
+            v,
+            0.5 * load_f,
+            0.5 * (td_front - trr_f),
+            brake_wheel_nm,
+            h,
+            inertia,
+            r,
+            tyre,
+            params.slip_floor_mps,
+        )
+        wr, fb_r = wheel_step(
+            wr,
+            v,
+            0.5 * load_r,
+            0.5 * (td_rear - trr_r),
+            brake_wheel_nm,
+            h,
+            inertia,
+            r,
+            tyre,
+            params.slip_floor_mps,
+        )
         fx_f = -2.0 * fb_f
         fx_r = -2.0 * fb_r
         accel = (fx_f + fx_r - drag_force_n(v, veh) - grade_force_n) / mass

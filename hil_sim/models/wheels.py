@@ -21,7 +21,10 @@ from aebd.physics import braking_force_n
 
 _DKAPPA = 1e-6
 _MAX_ITER = 30
-_TOL_RADPS = 1e-5
+# A Newton step this small is accepted as the last: Newton converges quadratically, so the
+# error left after it is ~ (g"/2g') step^2, < 1e-4 rad/s at speed. The curvature grows as
+# 1/den^2 at low speed, so the tolerance shrinks there: _TOL_RADPS * min(1, den / 10 m/s).
+_TOL_RADPS = 0.02
 
 
 def slip_ratio(speed_mps: float, omega_radps: float, radius_m: float, floor_mps: float) -> float:
@@ -60,9 +63,11 @@ def wheel_step(
         dg = i_dt + radius_m * radius_m * dfb / den
         return g, dg, fb
 
-    lo = 0.0
-    hi = math.inf
+    tol = _TOL_RADPS * min(1.0, den / 10.0)
+    lo, g_lo = 0.0, math.nan  # residual < 0 at lo (the root is above), once known
+    hi, g_hi = math.inf, math.nan  # residual > 0 at hi
     zero_tried = False
+    g_prev = math.inf
     w = max(omega_radps, 0.0)
     g, dg, fb = residual(w)
     dfb_dw = (i_dt - dg) / radius_m  # d F_b / d w = -r F_b'(kappa) / den
@@ -70,11 +75,21 @@ def wheel_step(
         if w <= 0.0 and g >= 0.0:
             return 0.0, fb  # locked: the brake holds the wheel
         if g > 0.0:
-            hi = w
+            hi, g_hi = w, g
         else:
-            lo = w
+            lo, g_lo = w, g
         w_new = w - g / dg if dg > 0.0 else math.nan
-        if not lo < w_new < hi:  # also catches nan
+        slow = abs(g) > 0.5 * abs(g_prev)  # Newton not converging (curve past its peak)
+        if not slow and w_new >= 0.0 and abs(w_new - w) < tol:
+            # Converged: the force at w_new to first order (saves one tyre evaluation).
+            return w_new, fb + dfb_dw * (w_new - w)
+        bracketed = math.isfinite(hi) and not math.isnan(g_lo)
+        if slow and bracketed:
+            # False position between the bracket ends, kept off the ends.
+            width = hi - lo
+            w_new = lo - g_lo * width / (g_hi - g_lo)
+            w_new = min(max(w_new, lo + 0.1 * width), hi - 0.1 * width)
+        elif not lo < w_new < hi:  # also catches nan
             if w_new <= 0.0 and lo == 0.0 and not zero_tried:
                 w_new = 0.0
                 zero_tried = True
@@ -82,10 +97,12 @@ def wheel_step(
                 w_new = 0.5 * (lo + hi)
             else:
                 w_new = 2.0 * lo + 1.0
-        if abs(w_new - w) < _TOL_RADPS:
-            # Converged: the force at w_new to first order (saves one tyre evaluation).
-            return w_new, fb + dfb_dw * (w_new - w)
+        if w_new > 0.0 and math.isfinite(hi) and hi - lo < tol:  # bracket this narrow: done
+            w = 0.5 * (lo + hi)
+            g, dg, fb = residual(w)
+            break
+        g_prev = g
         w = w_new
         g, dg, fb = residual(w)
-        dfb_dw = (i_dt - dg) / radius_m  # d F_b / d w = -r F_b'(kappa) / den
+        dfb_dw = (i_dt - dg) / radius_m
     return w, fb

@@ -59,8 +59,11 @@ class Radar:
         self.period_ticks = max(1, round(1.0 / (params.rate_hz * tick_s)))
         self._history: deque[LeadTruth] = deque(maxlen=round(params.latency_s / tick_s) + 1)
         self._rng = random.Random(params.seed)
-        self._noisy = (params.noise_gap_m > 0.0 or params.noise_rel_speed_mps > 0.0
-                       or params.noise_rel_accel_mps2 > 0.0)
+        self._noisy = (
+            params.noise_gap_m > 0.0
+            or params.noise_rel_speed_mps > 0.0
+            or params.noise_rel_accel_mps2 > 0.0
+        )
 
     def measure(self, tick: int, truth: LeadTruth) -> RadarLead | None:
         """The RADAR_LEAD message of ``tick``, or None when no frame is due or it drops out."""

@@ -31,8 +31,14 @@ def run_in_process(scenario: Scenario | str, aebd_doc: dict[str, Any] | None = N
     aebd_bus = can.Bus(interface="virtual", channel=channel)
     try:
         server = BusClockServer(ControlCycle(config, DB), aebd_bus)
-        return run_scenario(sc, sim_bus, "lockstep", bus_name=f"virtual:{channel}", db=DB,
-                            after_clock=lambda: server.poll(0.0))
+        return run_scenario(
+            sc,
+            sim_bus,
+            "lockstep",
+            bus_name=f"virtual:{channel}",
+            db=DB,
+            after_clock=lambda: server.poll(0.0),
+        )
     finally:
         sim_bus.shutdown()
         aebd_bus.shutdown()
@@ -43,14 +49,18 @@ def describe(result: RunResult) -> str:
     rep = result.report
     tr = result.sim.trace
     log = result.log
-    lines = [f"state sequence: {rep['state_sequence']}",
-             f"first brake {rep['first_brake_request_s']} s, FULL {rep['first_full_s']} s, "
-             f"FULL off {rep['full_release_s']} s, peak cmd {rep['peak_pressure_cmd_mpa']} MPa, "
-             f"peak decel {rep['peak_decel_mps2']} (lead {rep['lead_peak_decel_mps2']}) m/s^2, "
-             f"min gap {rep['min_gap_m']} m, collision {rep['collision']}"]
+    lines = [
+        f"state sequence: {rep['state_sequence']}",
+        f"first brake {rep['first_brake_request_s']} s, FULL {rep['first_full_s']} s, "
+        f"FULL off {rep['full_release_s']} s, peak cmd {rep['peak_pressure_cmd_mpa']} MPa, "
+        f"peak decel {rep['peak_decel_mps2']} (lead {rep['lead_peak_decel_mps2']}) m/s^2, "
+        f"min gap {rep['min_gap_m']} m, collision {rep['collision']}",
+    ]
     samples = []
     for k, st in zip(log.status_ticks, log.statuses, strict=True):
         if k % 250 == 0 and k < len(tr.t_s):
-            samples.append(f"t={tr.t_s[k]:.1f}: state={st.state} ttc*={st.ttc_star_s:.1f} "
-                           f"p_cmd={tr.pressure_cmd_mpa[k]:.2f} a={tr.ego_accel_mps2[k]:.2f}")
+            samples.append(
+                f"t={tr.t_s[k]:.1f}: state={st.state} ttc*={st.ttc_star_s:.1f} "
+                f"p_cmd={tr.pressure_cmd_mpa[k]:.2f} a={tr.ego_accel_mps2[k]:.2f}"
+            )
     return "\n".join(lines + samples)

@@ -24,8 +24,13 @@ class FakeResponder:
     frames (no second cycle), as the ICD asks.
     """
 
-    def __init__(self, bus: can.BusABC, drop: Callable[[int, int], bool] | None = None,
-                 stop_at: int | None = None, pressure_mpa: float = 0.0) -> None:
+    def __init__(
+        self,
+        bus: can.BusABC,
+        drop: Callable[[int, int], bool] | None = None,
+        stop_at: int | None = None,
+        pressure_mpa: float = 0.0,
+    ) -> None:
         self.bus = bus
         self.enc = Encoder(DB)
         self.drop = drop or (lambda k, n: False)
@@ -51,12 +56,18 @@ class FakeResponder:
             if self.last is None or self.last[0] != k:
                 self.cycles += 1
                 cmd = self.enc.encode(AebBrakeCmd(self.pressure_mpa, self.pressure_mpa > 0, 1))
-                frames = [can.Message(arbitration_id=cmd.arbitration_id, data=cmd.data,
-                                      is_extended_id=False)]
+                frames = [
+                    can.Message(
+                        arbitration_id=cmd.arbitration_id, data=cmd.data, is_extended_id=False
+                    )
+                ]
                 if k % 10 == 0:
                     st = self.enc.encode(AebStatus(0, 25.5, False, 0, 0))
-                    frames.append(can.Message(arbitration_id=st.arbitration_id, data=st.data,
-                                              is_extended_id=False))
+                    frames.append(
+                        can.Message(
+                            arbitration_id=st.arbitration_id, data=st.data, is_extended_id=False
+                        )
+                    )
                 self.last = (k, frames)
             if self.drop(k, n):
                 continue
@@ -107,8 +118,9 @@ def test_lost_answers_are_retried_without_a_second_cycle() -> None:
     a, b = _pair()
     fake = FakeResponder(b, drop=lambda k, n: k % 7 == 3 and n < 2)
     sim = _scenario()
-    log = run_lockstep(sim, a, LockstepOptions(timeout_s=0.005, max_retries=5),
-                       after_clock=fake.poll)
+    log = run_lockstep(
+        sim, a, LockstepOptions(timeout_s=0.005, max_retries=5), after_clock=fake.poll
+    )
     lossy = [k for k in range(100) if k % 7 == 3]
     assert log.error is None and sim.tick == 100
     assert log.clock_retries == 2 * len(lossy)
@@ -142,8 +154,9 @@ def test_a_controller_that_stops_answering_is_reported_with_the_tick() -> None:
     a, b = _pair()
     fake = FakeResponder(b, stop_at=42)
     sim = _scenario()
-    log = run_lockstep(sim, a, LockstepOptions(timeout_s=0.002, max_retries=3),
-                       after_clock=fake.poll)
+    log = run_lockstep(
+        sim, a, LockstepOptions(timeout_s=0.002, max_retries=3), after_clock=fake.poll
+    )
     assert log.error is not None and "tick 42" in log.error
     assert sim.tick == 42
     assert fake.clocks[42] == 4  # first send + 3 retries

@@ -74,13 +74,15 @@ def test_partial_brings_ttc_back_to_ttc_brake_after_each_lead_deceleration() -> 
     for start_t, end_t in zip(a["t_s"][edges], ends, strict=True):
         window = (t_status >= start_t) & (t_status < end_t)
         recovering = window & (state == int(AebState.PARTIAL_RECOVERY))
-        assert recovering.any(), f"no recovery braking after the lead decelerated at " \
-                                 f"{start_t:.2f} s\n{describe(res)}"
+        assert recovering.any(), (
+            f"no recovery braking after the lead decelerated at {start_t:.2f} s\n{describe(res)}"
+        )
         first_rec = t_status[np.flatnonzero(recovering)[0]]
         later = window & (t_status > first_rec)
-        assert (ttc[later] >= TTC_BRAKE_S - TTC_RES_S / 2).any(), \
-            f"TTC* not back to {TTC_BRAKE_S} s after the deceleration at {start_t:.2f} s\n" \
+        assert (ttc[later] >= TTC_BRAKE_S - TTC_RES_S / 2).any(), (
+            f"TTC* not back to {TTC_BRAKE_S} s after the deceleration at {start_t:.2f} s\n"
             f"{describe(res)}"
+        )
 
 
 def test_partial_ego_decelerates_less_than_the_lead() -> None:
@@ -93,7 +95,8 @@ def test_partial_cubic_profile_has_clearly_lower_jerk_than_the_step_baseline() -
     assert step["first_brake_request_s"] is not None
     assert cubic["peak_jerk_mps3"] < 0.7 * step["peak_jerk_mps3"], (
         f"peak jerk cubic {cubic['peak_jerk_mps3']} vs step {step['peak_jerk_mps3']} m/s^3\n"
-        f"cubic: {describe(partial())}\nstep: {describe(partial_step())}")
+        f"cubic: {describe(partial())}\nstep: {describe(partial_step())}"
+    )
     assert cubic["rms_jerk_mps3"] < step["rms_jerk_mps3"]
 
 
@@ -119,9 +122,9 @@ def test_full_braking_starts_once_ttc_is_below_ttc_emerg() -> None:
     assert ttc[k_full] <= TTC_EMERG_S + TTC_RES_S, describe(res)
     below = np.flatnonzero(ttc < TTC_EMERG_S - TTC_RES_S)
     if below.size:  # TTC* may never get that low: FULL came first
-        assert t_status[below[0]] >= t_status[k_full] - 0.05, \
-            f"TTC* below {TTC_EMERG_S} s at {t_status[below[0]]:.2f} s before FULL\n" \
-            f"{describe(res)}"
+        assert t_status[below[0]] >= t_status[k_full] - 0.05, (
+            f"TTC* below {TTC_EMERG_S} s at {t_status[below[0]]:.2f} s before FULL\n{describe(res)}"
+        )
 
 
 def test_full_braking_released_once_the_ego_is_slower_than_the_lead() -> None:
@@ -132,8 +135,9 @@ def test_full_braking_released_once_the_ego_is_slower_than_the_lead() -> None:
     k = round(rep["full_release_s"] / 0.002)
     assert a["ego_speed_mps"][k] <= a["lead_speed_mps"][k] + 0.1, describe(res)
     k0 = round(rep["first_full_s"] / 0.002)
-    assert (a["ego_speed_mps"][k0:k - 5] > a["lead_speed_mps"][k0:k - 5] - 0.3).all(), \
+    assert (a["ego_speed_mps"][k0 : k - 5] > a["lead_speed_mps"][k0 : k - 5] - 0.3).all(), (
         f"FULL released only late\n{describe(res)}"
+    )
 
 
 def test_full_gap_lost_during_full_braking_is_of_the_papers_order() -> None:

@@ -17,22 +17,48 @@ from closed_loop.harness import run_in_process
 def _bus_args() -> list[str]:
     r = random.SystemRandom()
     group = f"ff15:7079:7468:6f6e:6465:6d6f:6d63:{r.randrange(1, 0xFFFF):x}"
-    return ["--interface", "udp_multicast", "--channel", group,
-            "--bus-arg", f"port={r.randrange(20000, 60000)}", "--bus-arg", "hop_limit=0"]
+    return [
+        "--interface",
+        "udp_multicast",
+        "--channel",
+        group,
+        "--bus-arg",
+        f"port={r.randrange(20000, 60000)}",
+        "--bus-arg",
+        "hop_limit=0",
+    ]
 
 
 @pytest.mark.slow
 def test_paper_full_across_processes_over_udp_multicast(tmp_path: Path) -> None:
     bus = _bus_args()
     daemon_log = (tmp_path / "aebd.log").open("w")
-    daemon = subprocess.Popen([sys.executable, "-m", "aebd", "run", "--clock", "bus", *bus],
-                              stdout=daemon_log, stderr=subprocess.STDOUT)
+    daemon = subprocess.Popen(
+        [sys.executable, "-m", "aebd", "run", "--clock", "bus", *bus],
+        stdout=daemon_log,
+        stderr=subprocess.STDOUT,
+    )
     try:
         report = tmp_path / "paper_full.json"
         sim = subprocess.run(
-            [sys.executable, "-m", "hil_sim", "run", "--scenario", "paper_full", *bus,
-             "--lockstep", "--report", str(report), "--startup-timeout", "30"],
-            capture_output=True, text=True, timeout=300)
+            [
+                sys.executable,
+                "-m",
+                "hil_sim",
+                "run",
+                "--scenario",
+                "paper_full",
+                *bus,
+                "--lockstep",
+                "--report",
+                str(report),
+                "--startup-timeout",
+                "30",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
     finally:
         daemon.send_signal(signal.SIGTERM)
         code = daemon.wait(30)
@@ -72,15 +98,33 @@ def test_realtime_against_the_daemon_on_its_own_clock(tmp_path: Path) -> None:
     daemon_log = (tmp_path / "aebd.log").open("w")
     daemon = subprocess.Popen(
         [sys.executable, "-m", "aebd", "run", "--clock", "monotonic", *bus],
-        stdout=daemon_log, stderr=subprocess.STDOUT)
+        stdout=daemon_log,
+        stderr=subprocess.STDOUT,
+    )
     try:
         report = tmp_path / "rt.json"
         can_log = tmp_path / "rt.log"
         sim = subprocess.run(
-            [sys.executable, "-m", "hil_sim", "run", "--scenario", str(scenario), *bus,
-             "--realtime", "--report", str(report), "--log", str(can_log),
-             "--startup-timeout", "30"],
-            capture_output=True, text=True, timeout=300)
+            [
+                sys.executable,
+                "-m",
+                "hil_sim",
+                "run",
+                "--scenario",
+                str(scenario),
+                *bus,
+                "--realtime",
+                "--report",
+                str(report),
+                "--log",
+                str(can_log),
+                "--startup-timeout",
+                "30",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
     finally:
         daemon.send_signal(signal.SIGTERM)
         daemon.wait(30)
@@ -93,3 +137,34 @@ def test_realtime_against_the_daemon_on_its_own_clock(tmp_path: Path) -> None:
     assert not rep["collision"]
     lines = can_log.read_text().splitlines()
     assert any(" 200#" in ln for ln in lines) and any(" 120#" in ln for ln in lines)
+
+
+@pytest.mark.slow
+def test_closed_loop_and_sweep_commands(tmp_path: Path) -> None:
+    cl = subprocess.run(
+        [sys.executable, "-m", "hil_sim", "closed-loop", "--scenario", "fault_radar_silence",
+         "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
+    assert cl.returncode == 0, cl.stdout + cl.stderr
+    assert cl.stdout.startswith("bus: ") and "expectations met" in cl.stdout
+    rep = json.loads((tmp_path / "fault_radar_silence.json").read_text())
+    assert rep["fault_flags_seen"] & 1 and rep["daemon_problem"] is None
+    assert (tmp_path / "fault_radar_silence.png").stat().st_size > 10_000
+    sw = subprocess.run(
+        [sys.executable, "-m", "hil_sim", "sweep", "--scenario", "steady_following",
+         "--markdown", "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
+    assert sw.returncode == 0, sw.stdout + sw.stderr
+    assert "| steady_following | no |" in sw.stdout
+
+
+@pytest.mark.slow
+def test_closed_loop_reports_a_daemon_that_exits_at_once(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[algorithm]\nttc_brake_s = -3.0\n")
+    cl = subprocess.run(
+        [sys.executable, "-m", "hil_sim", "closed-loop", "--scenario", "steady_following",
+         "--aebd-config", str(bad), "--out", str(tmp_path), "--no-plot"],
+        capture_output=True, text=True, timeout=120)
+    assert cl.returncode == 1
+    assert "controller process exited at tick 0" in cl.stderr
+    assert "ttc_brake_s" in cl.stdout  # the daemon's own line, from its log
+    assert "Traceback" not in cl.stderr + cl.stdout

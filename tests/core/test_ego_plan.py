@@ -82,8 +82,11 @@ def test_rk4_coarse_grid_would_fail_a_tight_tolerance() -> None:
 def test_slope_clamp_keeps_the_profile_positive(y0: float, slope: float) -> None:
     params = ControllerParams()
     m = clamp_ttc_slope(y0, slope, params)
-    c = ttc_profile(y0, m, params.algorithm.ttc_brake_s, T)
-    assert min(c.value(T * k / 200) for k in range(201)) > 0.0
+    target = params.algorithm.ttc_brake_s
+    c = ttc_profile(y0, m, target, T)
+    values = [c.value(T * k / 200) for k in range(201)]
+    assert min(values) > 0.0
+    assert max(values) <= 1.15 * max(y0, target)
 
 
 def test_ego_motion_from_lead_and_gap() -> None:
@@ -174,3 +177,20 @@ def test_stopped_lead_can_start_again() -> None:
     plan = plan_ego(ttc, 10.0, -3.0, 0.0, lead, 50)
     assert plan.lead_speed_mps[0] == 0.0
     assert plan.lead_speed_mps[-1] == pytest.approx(1.5 * 0.5, rel=1e-12)
+
+
+@pytest.mark.parametrize("onset_k", [60, 90, 97])
+def test_fit_is_anchored_at_the_newest_sample(onset_k: int) -> None:
+    """At a braking onset the plan starts from the measured lead acceleration.
+
+    An unanchored least-squares quadratic through a window that is mostly zeros and ends in a
+    ramp does not pass through the newest sample; the plan would then start from an ego
+    acceleration (a_L(0) - s''(0)) other than the measured one.
+    """
+    times = [0.002 * k for k in range(100)]
+    accels = [0.0 if k < onset_k else -40.0 * 0.002 * (k - onset_k) for k in range(100)]
+    fit = fit_lead(_history(times, accels), times[-1], -12.0, 5.0, 0.0)
+    assert fit.accel_mps2(0.0) == pytest.approx(accels[-1], abs=1e-9)
+    # Between radar samples (t0 after the newest sample) the anchor still holds at t_n.
+    later = fit_lead(_history(times, accels), times[-1] + 0.001, -12.0, 5.0, 0.0)
+    assert later.accel_mps2(-0.001) == pytest.approx(accels[-1], abs=1e-9)

@@ -65,6 +65,28 @@ def test_bad_logs_are_exit_2_with_one_line(
     assert err.count("\n") == 1 and "Traceback" not in err + out
 
 
+def test_out_write_error_is_one_line(
+    capsys: pytest.CaptureFixture[str], synth_log: Path, tmp_path: Path
+) -> None:
+    code, _, err = _run(capsys, str(synth_log), "--out", str(tmp_path / "no" / "dir.log"))
+    assert code == 2 and "cannot open for writing" in err and err.count("\n") == 1
+    if not Path("/dev/full").exists():
+        pytest.skip("no /dev/full here to stand for a full disk")
+    full = tmp_path / "full.log"
+    full.symlink_to("/dev/full")  # a disk that is always full: ENOSPC on write
+    code, _, err = _run(capsys, str(synth_log), "--out", str(full))
+    assert code == 2 and "write error: No space left on device" in err
+    assert err.count("\n") == 1
+
+
+def test_not_really_gzip_is_exit_2(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    path = tmp_path / "fake.log.gz"
+    path.write_text("(0.000000) can0 120#00\n")
+    code, _, err = _run(capsys, str(path))
+    assert code == 2 and "no usable frames" in err and "unreadable from here" in err
+    assert err.count("\n") == 1
+
+
 def test_bad_arguments_are_exit_2(
     capsys: pytest.CaptureFixture[str], synth_log: Path, tmp_path: Path
 ) -> None:
@@ -85,6 +107,17 @@ def test_nothing_to_compare_is_exit_2(capsys: pytest.CaptureFixture[str], tmp_pa
     code, out, err = _run(capsys, str(path), "--compare")
     assert code == 2 and "no AEB_BRAKE_CMD/AEB_STATUS in the log to compare" in err
     assert "clock fixed" in out
+
+
+def test_wrong_clock_pairs_nothing_and_says_so(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, synth_log: Path
+) -> None:
+    no_clock = tmp_path / "no_clock.log"
+    no_clock.write_text(
+        "".join(x for x in synth_log.read_text().splitlines(True) if "7F0#" not in x)
+    )
+    code, _, err = _run(capsys, str(no_clock), "--compare", "--clock", "lockstep")
+    assert code == 2 and "3300 logged outputs but none paired" in err and "0 cycles" in err
 
 
 def test_bad_lines_are_reported_and_skipped(

@@ -148,3 +148,28 @@ def test_channel_name_is_one_candump_field(tmp_path: Path, channel: str, written
         rec.rx(0x120, b"\x11" * 8, 0.5)
     assert path.read_text() == f"(0.500000) {written} 120#1111111111111111 R\n"
     assert len(list(open_log(path))) == 1
+
+
+def test_close_gives_up_on_a_stuck_disk_without_raising() -> None:
+    sink = _BlockingSink()
+    rec = Recorder(sink, name="stuck.log")
+    rec.rx(0x120, b"\x00" * 8, 0.0)
+    assert sink.entered.wait(10.0)
+    rec.close(timeout_s=0.05)
+    assert rec.error is not None and "did not finish" in rec.error
+    assert not sink.stopped  # not closed under the writer's feet
+    sink.release.set()
+
+
+def test_real_enospc_from_dev_full(tmp_path: Path, caplog: pytest.LogCaptureFixture) -> None:
+    if not Path("/dev/full").exists():
+        pytest.skip("no /dev/full here to stand for a full disk")
+    full = tmp_path / "full.log"
+    full.symlink_to("/dev/full")
+    with caplog.at_level(logging.ERROR, logger="aebd.logs"):
+        rec = open_recorder(full)
+        for k in range(20000):  # well past python's write buffer
+            rec.rx(0x120, b"\x00" * 8, k * 0.002)
+        rec.close()
+    assert rec.error is not None and "No space left on device" in rec.error
+    assert len([r for r in caplog.records if r.levelno == logging.ERROR]) == 1

@@ -278,3 +278,28 @@ def test_other_formats_replay_the_same(
     path = make_log(f"run{suffix}", ticks=600)
     cmp = replay_file(path, AebdConfig(), db, compare=True).comparison
     assert cmp is not None and cmp.matches and cmp.compared["AEB_BRAKE_CMD"] == 600
+
+
+def test_foreign_frames_with_our_ids_are_inputs_in_aebd_logs(
+    db: AebDatabase, make_log: Callable[..., Path], tmp_path: Path
+) -> None:
+    """In a log aebd recorded (its commands marked T), an AEB_BRAKE_CMD marked R is someone
+    else's: fed to the monitor (fault bit 7), so the replay reproduces the FAULT. Without
+    direction marks (plain candump text) it can only be taken as an output: divergence."""
+    from aebd.codec import AebStatus, decode
+
+    path = make_log("intruder.log", ticks=1500, impersonate_ticks=(700,))
+    flags = [
+        m.fault_flags
+        for f in open_log(path)
+        if isinstance(m := decode(db, f.arbitration_id, f.data).message, AebStatus)
+    ]
+    assert any(f & 0x80 for f in flags)  # the logged daemon did see the impersonation
+    outcome = replay_file(path, AebdConfig(), db, compare=True)
+    assert outcome.stats.aebd_side and outcome.stats.inputs_fed > 0
+    assert outcome.comparison is not None and outcome.comparison.matches
+    plain = tmp_path / "plain.log"
+    plain.write_text("".join(line[:-3] + "\n" for line in path.read_text().splitlines(True)))
+    outcome = replay_file(plain, AebdConfig(), db, compare=True)
+    assert not outcome.stats.aebd_side
+    assert outcome.comparison is not None and not outcome.comparison.matches

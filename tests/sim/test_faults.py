@@ -32,11 +32,17 @@ def test_silence() -> None:
 
 
 def test_frozen_and_jumping_counters() -> None:
-    frozen = [decode(DB, 0x140, d).counter for d in _frames(
-        FaultSpec("frozen_counter", "EGO_MOTION", 0.004, 0.010)) if d]
+    frozen = [
+        decode(DB, 0x140, d).counter
+        for d in _frames(FaultSpec("frozen_counter", "EGO_MOTION", 0.004, 0.010))
+        if d
+    ]
     assert frozen[:5] == [0, 1, 2, 2, 2] and frozen[5] == 2
-    jump = [decode(DB, 0x140, d).counter for d in _frames(
-        FaultSpec("jump_counter", "EGO_MOTION", 0.004, 0.010)) if d]
+    jump = [
+        decode(DB, 0x140, d).counter
+        for d in _frames(FaultSpec("jump_counter", "EGO_MOTION", 0.004, 0.010))
+        if d
+    ]
     assert jump[:5] == [0, 1, 3, 5, 7]
 
 

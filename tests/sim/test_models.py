@@ -52,7 +52,7 @@ def test_lead_stops_at_zero_and_stays() -> None:
 def test_driver_holds_speed_then_releases_on_the_first_brake_request() -> None:
     veh = VehicleParams()
     plant = PlantParams()
-    dp = DriverParams(set_speed_mps=30.0, release_delay_s=0.2)
+    dp = DriverParams(set_speed_mps=30.0, release_delay_s=0.2, release_ramp_s=0.3)
     d = driver.initial_state(dp, veh)
     s = vehicle.initial_state(30.0, plant)
     for k in range(2500):
@@ -64,16 +64,23 @@ def test_driver_holds_speed_then_releases_on_the_first_brake_request() -> None:
             assert s.speed_mps == pytest.approx(30.0, abs=0.03)
             assert d.drive_torque_nm > 100.0 and 0.0 < d.accel_pedal_pct < 100.0
         if 4.0 <= t < 4.19:
-            assert d.drive_torque_nm > 0.0
+            assert d.drive_torque_nm > 100.0  # release delay: still cruising
+        if k == round(4.35 / DT):
+            assert 0.0 < d.drive_torque_nm < 0.6 * d.lift_off_torque_nm  # ramping down
+        if k == round(4.55 / DT):
+            assert d.drive_torque_nm == 0.0
     assert d.first_request_s == pytest.approx(4.0)
     assert d.drive_torque_nm == 0.0 and d.accel_pedal_pct == 0.0
 
 
 def test_driver_events_override() -> None:
     veh = VehicleParams()
-    dp = DriverParams(set_speed_mps=20.0, accel_events=((1.0, 100.0),),
-                      brake_events=((2.0, 6.0), (3.0, 0.0)),
-                      aeb_switch_events=((1.5, False),))
+    dp = DriverParams(
+        set_speed_mps=20.0,
+        accel_events=((1.0, 100.0),),
+        brake_events=((2.0, 6.0), (3.0, 0.0)),
+        aeb_switch_events=((1.5, False),),
+    )
     d = driver.initial_state(dp, veh)
     seen = {}
     for k in range(2000):

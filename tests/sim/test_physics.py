@@ -17,8 +17,9 @@ VEH = VehicleParams()
 M_EFF = VEH.mass_kg + 4.0 * VEH.wheel_inertia_kgm2 / VEH.rolling_radius_m**2
 
 
-def _run(state: vehicle.VehicleState, inputs: VehicleInputs, ticks: int,
-         params: PlantParams) -> vehicle.VehicleState:
+def _run(
+    state: vehicle.VehicleState, inputs: VehicleInputs, ticks: int, params: PlantParams
+) -> vehicle.VehicleState:
     for _ in range(ticks):
         state = vehicle.step(state, inputs, DT, params)
     return state
@@ -49,8 +50,9 @@ def test_locked_wheels_give_the_sliding_friction_deceleration(friction: float) -
     a = -8.0
     for _ in range(50):
         f, r = axle_loads_n(a, VEH)
-        force = 2.0 * (braking_force_n(1.0, f / 2, params.tyre)
-                       + braking_force_n(1.0, r / 2, params.tyre))
+        force = 2.0 * (
+            braking_force_n(1.0, f / 2, params.tyre) + braking_force_n(1.0, r / 2, params.tyre)
+        )
         a = -(force + drag_force_n(s.speed_mps, VEH)) / VEH.mass_kg
     assert s.accel_mps2 == pytest.approx(a, rel=1e-2)
     assert -a < friction * VEH.gravity_mps2 * 1.05  # below the peak friction
@@ -115,8 +117,9 @@ def test_stable_at_the_two_millisecond_tick_from_high_to_low_speed() -> None:
         assert 0.0 <= s.omega_front_radps < 200.0
 
 
-def _powers(s: vehicle.VehicleState, inputs: VehicleInputs, params: PlantParams,
-            accel_prev: float) -> tuple[float, float, float, float, float]:
+def _powers(
+    s: vehicle.VehicleState, inputs: VehicleInputs, params: PlantParams, accel_prev: float
+) -> tuple[float, float, float, float, float]:
     """(drive, brake, slip, drag, rolling) power in W at state ``s`` (independent of step)."""
     veh, tyre = params.vehicle, params.tyre
     r = veh.rolling_radius_m
@@ -141,8 +144,12 @@ def _energy(s: vehicle.VehicleState, veh: VehicleParams) -> float:
 
 def test_energy_bookkeeping_closes() -> None:
     params = PlantParams()
-    phases = [(VehicleInputs(1500.0, 0.0), 500), (VehicleInputs(0.0, 0.0), 500),
-              (VehicleInputs(0.0, 2.5), 500), (VehicleInputs(0.0, 9.0), 600)]
+    phases = [
+        (VehicleInputs(1500.0, 0.0), 500),
+        (VehicleInputs(0.0, 0.0), 500),
+        (VehicleInputs(0.0, 2.5), 500),
+        (VehicleInputs(0.0, 9.0), 600),
+    ]
     s = vehicle.initial_state(25.0, params)
     e0 = _energy(s, VEH)
     work = {"drive": 0.0, "brake": 0.0, "slip": 0.0, "drag": 0.0, "roll": 0.0}

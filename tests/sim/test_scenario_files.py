@@ -43,10 +43,15 @@ def test_paper_scenarios_follow_the_paper() -> None:
         ("[road]\nfriction = 'wet'\n", "road.friction"),
         ("[road]\nfriction = 5.0\n", "road.friction"),
         ("[radar]\nrate_hz = 1000.0\n", "radar.rate_hz"),
-        ("[[faults]]\nkind = 'boom'\nmessage = 'RADAR_LEAD'\nstart_s = 0\nend_s = 1\n",
-         "faults[0].kind"),
-        ("[[faults]]\nkind = 'value'\nmessage = 'EGO_MOTION'\nfield = 'gap_m'\nvalue = 1\n"
-         "start_s = 0\nend_s = 1\n", "faults[0].field"),
+        (
+            "[[faults]]\nkind = 'boom'\nmessage = 'RADAR_LEAD'\nstart_s = 0\nend_s = 1\n",
+            "faults[0].kind",
+        ),
+        (
+            "[[faults]]\nkind = 'value'\nmessage = 'EGO_MOTION'\nfield = 'gap_m'\nvalue = 1\n"
+            "start_s = 0\nend_s = 1\n",
+            "faults[0].field",
+        ),
         ("[expect]\nmax_state = 'PANIC'\n", "expect.max_state"),
         ("[driver]\naccel_events = [[2.0, 10.0], [1.0, 0.0]]\n", "driver.accel_events"),
         ("[vehicle]\nmass_kg = -5.0\n", "vehicle.mass_kg"),
@@ -68,8 +73,9 @@ def test_missing_required_key(tmp_path: Path) -> None:
         load_scenario(str(path))
 
 
-def test_cli_bad_scenario_is_one_line_and_exit_2(tmp_path: Path,
-                                                capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_bad_scenario_is_one_line_and_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     path = tmp_path / "bad.toml"
     path.write_text(GOOD + "[lead.cut_in]\ntime_s = -1.0\ngap_m = 5.0\n")
     code = main(["run", "--scenario", str(path), "--interface", "virtual", "--channel", "x"])
@@ -82,9 +88,23 @@ def test_cli_bad_scenario_is_one_line_and_exit_2(tmp_path: Path,
 
 
 def test_cli_missing_interface_is_a_clear_line() -> None:
-    proc = subprocess.run([sys.executable, "-m", "hil_sim", "run", "--scenario", "paper_full",
-                           "--interface", "nonexistent_if", "--channel", "x"],
-                          capture_output=True, text=True, timeout=60)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "hil_sim",
+            "run",
+            "--scenario",
+            "paper_full",
+            "--interface",
+            "nonexistent_if",
+            "--channel",
+            "x",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert proc.returncode == 1
     assert proc.stderr.count("\n") == 1 and "nonexistent_if" in proc.stderr
     assert "Traceback" not in proc.stderr
