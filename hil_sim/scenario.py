@@ -22,8 +22,29 @@ from hil_sim.models.lead import LeadParams, LeadSegment
 from hil_sim.models.vehicle import PlantParams
 from hil_sim.sensors.faults import FAULT_KINDS, FaultSpec
 from hil_sim.sensors.radar import RadarParams
+from hil_sim.toml_fields import (
+    ScenarioError,
+    check_keys,
+    read_bool,
+    read_events,
+    read_num,
+    read_opt_num,
+    read_speed,
+    read_str,
+    read_table,
+)
 
-KPH = 1.0 / 3.6
+__all__ = [
+    "TICK_S",
+    "CutIn",
+    "Expectations",
+    "Scenario",
+    "ScenarioError",
+    "builtin_names",
+    "load_scenario",
+    "parse_scenario",
+]
+
 TICK_S = 0.002
 MESSAGE_FIELDS: dict[str, tuple[str, ...]] = {
     "RADAR_LEAD": ("lead_valid", "gap_m", "rel_speed_mps", "rel_accel_mps2"),
@@ -33,10 +54,6 @@ MESSAGE_FIELDS: dict[str, tuple[str, ...]] = {
     "DRIVER_INPUT": ("brake_pedal", "aeb_switch_on"),
 }
 STATE_NAMES = tuple(s.name for s in AebState)
-
-
-class ScenarioError(ValueError):
-    """One line: ``KEY: REASON``."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -89,115 +106,19 @@ class Scenario:
         return round(self.duration_s / TICK_S)
 
 
-# --- small typed readers -------------------------------------------------------------------
-
-
-def _check_keys(table: dict[str, Any], prefix: str, allowed: set[str]) -> None:
-    for key in table:
-        if key not in allowed:
-            raise ScenarioError(
-                f"{prefix}{key}: unknown key (allowed: {', '.join(sorted(allowed))})"
-            )
-
-
-def _table(data: dict[str, Any], key: str, prefix: str = "") -> dict[str, Any]:
-    value = data.get(key, {})
-    if not isinstance(value, dict):
-        raise ScenarioError(f"{prefix}{key}: must be a table")
-    return value
-
-
-def _num(
-    t: dict[str, Any],
-    key: str,
-    prefix: str,
-    default: float | None = None,
-    lo: float = -math.inf,
-    hi: float = math.inf,
-) -> float:
-    if key not in t:
-        if default is None:
-            raise ScenarioError(f"{prefix}{key}: missing (a number is required)")
-        return default
-    v = t[key]
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-        raise ScenarioError(f"{prefix}{key}: must be a finite number, got {v!r}")
-    if not lo <= v <= hi:
-        raise ScenarioError(f"{prefix}{key}: {v!r} out of range [{lo}, {hi}]")
-    return float(v)
-
-
-def _opt_num(
-    t: dict[str, Any], key: str, prefix: str, lo: float = -math.inf, hi: float = math.inf
-) -> float | None:
-    return _num(t, key, prefix, 0.0, lo, hi) if key in t else None
-
-
-def _bool(t: dict[str, Any], key: str, prefix: str, default: bool | None = None) -> bool:
-    if key not in t:
-        if default is None:
-            raise ScenarioError(f"{prefix}{key}: missing (true or false is required)")
-        return default
-    v = t[key]
-    if not isinstance(v, bool):
-        raise ScenarioError(f"{prefix}{key}: must be true or false, got {v!r}")
-    return v
-
-
-def _str(t: dict[str, Any], key: str, prefix: str, default: str | None = None) -> str:
-    if key not in t:
-        if default is None:
-            raise ScenarioError(f"{prefix}{key}: missing (a string is required)")
-        return default
-    v = t[key]
-    if not isinstance(v, str):
-        raise ScenarioError(f"{prefix}{key}: must be a string, got {v!r}")
-    return v
-
-
-def _speed(t: dict[str, Any], base: str, prefix: str, default: float | None = None) -> float:
-    """``BASE_kph`` or ``BASE_mps`` (exactly one), in m/s."""
-    kph, mps = f"{base}_kph", f"{base}_mps"
-    if kph in t and mps in t:
-        raise ScenarioError(f"{prefix}{kph}: give {kph} or {mps}, not both")
-    if kph in t:
-        return _num(t, kph, prefix, lo=0.0, hi=360.0) * KPH
-    if mps in t or default is None:
-        return _num(t, mps, prefix, default, lo=0.0, hi=100.0)
-    return default
-
-
-def _events(t: dict[str, Any], key: str, prefix: str) -> tuple[tuple[float, float], ...]:
-    raw = t.get(key, [])
-    if not isinstance(raw, list):
-        raise ScenarioError(f"{prefix}{key}: must be a list of [time_s, value] pairs")
-    out: list[tuple[float, float]] = []
-    for i, item in enumerate(raw):
-        if (
-            not isinstance(item, list)
-            or len(item) != 2
-            or not all(isinstance(x, int | float) for x in item)
-        ):
-            raise ScenarioError(f"{prefix}{key}[{i}]: must be a [time_s, value] pair of numbers")
-        out.append((float(item[0]), float(item[1])))
-    if [e[0] for e in out] != sorted(e[0] for e in out):
-        raise ScenarioError(f"{prefix}{key}: events must be in time order")
-    return tuple(out)
-
-
 # --- sections ------------------------------------------------------------------------------
 
 
 def _lead(data: dict[str, Any]) -> tuple[float, float, bool, LeadParams, CutIn | None]:
-    t = _table(data, "lead")
+    t = read_table(data, "lead")
     p = "lead."
-    _check_keys(
+    check_keys(
         t, p, {"speed_kph", "speed_mps", "gap_m", "present", "jerk_mps3", "segments", "cut_in"}
     )
-    present = _bool(t, "present", p, True)
-    speed = _speed(t, "speed", p, 0.0 if not present else None)
-    gap = _num(t, "gap_m", p, 1000.0 if not present else None, lo=0.1, hi=1000.0)
-    jerk = _num(t, "jerk_mps3", p, 10.0, lo=0.1, hi=1000.0)
+    present = read_bool(t, "present", p, True)
+    speed = read_speed(t, "speed", p, 0.0 if not present else None)
+    gap = read_num(t, "gap_m", p, 1000.0 if not present else None, lo=0.1, hi=1000.0)
+    jerk = read_num(t, "jerk_mps3", p, 10.0, lo=0.1, hi=1000.0)
     segs_raw = t.get("segments", [])
     if not isinstance(segs_raw, list):
         raise ScenarioError(f"{p}segments: must be an array of tables ([[lead.segments]])")
@@ -206,75 +127,77 @@ def _lead(data: dict[str, Any]) -> tuple[float, float, bool, LeadParams, CutIn |
         q = f"{p}segments[{i}]."
         if not isinstance(s, dict):
             raise ScenarioError(f"{p}segments[{i}]: must be a table")
-        _check_keys(s, q, {"start_s", "accel_mps2", "until_speed_kph", "until_speed_mps"})
+        check_keys(s, q, {"start_s", "accel_mps2", "until_speed_kph", "until_speed_mps"})
         until: float | None = None
         if "until_speed_kph" in s or "until_speed_mps" in s:
-            until = _speed(s, "until_speed", q)
+            until = read_speed(s, "until_speed", q)
         segs.append(
             LeadSegment(
-                _num(s, "start_s", q, lo=0.0), _num(s, "accel_mps2", q, lo=-15.0, hi=10.0), until
+                read_num(s, "start_s", q, lo=0.0),
+                read_num(s, "accel_mps2", q, lo=-15.0, hi=10.0),
+                until,
             )
         )
     if [s.start_s for s in segs] != sorted(s.start_s for s in segs):
         raise ScenarioError(f"{p}segments: must be in time order of start_s")
     cut: CutIn | None = None
     if "cut_in" in t:
-        c = _table(t, "cut_in", p)
-        _check_keys(c, f"{p}cut_in.", {"time_s", "gap_m"})
+        c = read_table(t, "cut_in", p)
+        check_keys(c, f"{p}cut_in.", {"time_s", "gap_m"})
         cut = CutIn(
-            _num(c, "time_s", f"{p}cut_in.", lo=0.0),
-            _num(c, "gap_m", f"{p}cut_in.", lo=0.1, hi=400.0),
+            read_num(c, "time_s", f"{p}cut_in.", lo=0.0),
+            read_num(c, "gap_m", f"{p}cut_in.", lo=0.1, hi=400.0),
         )
     return speed, gap, present, LeadParams(tuple(segs), jerk), cut
 
 
 def _plant(data: dict[str, Any]) -> tuple[PlantParams, float]:
-    road = _table(data, "road")
-    _check_keys(road, "road.", {"friction", "grade_pct"})
-    veh_t = _table(data, "vehicle")
+    road = read_table(data, "road")
+    check_keys(road, "road.", {"friction", "grade_pct"})
+    veh_t = read_table(data, "vehicle")
     vehicle_fields = set(VehicleParams.__dataclass_fields__)
-    _check_keys(veh_t, "vehicle.", vehicle_fields | {"driven_axle", "substeps", "slip_floor_mps"})
-    tyre_t = _table(data, "tyre")
+    check_keys(veh_t, "vehicle.", vehicle_fields | {"driven_axle", "substeps", "slip_floor_mps"})
+    tyre_t = read_table(data, "tyre")
     tyre_fields = set(TyreParams.__dataclass_fields__) - {"road_friction"}
-    _check_keys(tyre_t, "tyre.", tyre_fields)
+    check_keys(tyre_t, "tyre.", tyre_fields)
     try:
         vehicle = VehicleParams(
-            **{k: _num(veh_t, k, "vehicle.") for k in veh_t if k in vehicle_fields}
+            **{k: read_num(veh_t, k, "vehicle.") for k in veh_t if k in vehicle_fields}
         )
         tyre = TyreParams(
-            road_friction=_num(road, "friction", "road.", 1.0, lo=0.05, hi=2.0),
-            **{k: _num(tyre_t, k, "tyre.") for k in tyre_t},
+            road_friction=read_num(road, "friction", "road.", 1.0, lo=0.05, hi=2.0),
+            **{k: read_num(tyre_t, k, "tyre.") for k in tyre_t},
         )
         plant = PlantParams(
             vehicle,
             tyre,
-            driven_axle=_str(veh_t, "driven_axle", "vehicle.", "rear"),  # type: ignore[arg-type]
-            slip_floor_mps=_num(veh_t, "slip_floor_mps", "vehicle.", 0.5),
-            substeps=int(_num(veh_t, "substeps", "vehicle.", 1, lo=1, hi=100)),
+            driven_axle=read_str(veh_t, "driven_axle", "vehicle.", "rear"),  # type: ignore[arg-type]
+            slip_floor_mps=read_num(veh_t, "slip_floor_mps", "vehicle.", 0.5),
+            substeps=int(read_num(veh_t, "substeps", "vehicle.", 1, lo=1, hi=100)),
         )
     except ParameterError as err:
         raise ScenarioError(f"{err.field}: {err.reason}") from None
     except ValueError as err:
         raise ScenarioError(f"vehicle.{err}") from None
-    return plant, _num(road, "grade_pct", "road.", 0.0, lo=-30.0, hi=30.0)
+    return plant, read_num(road, "grade_pct", "road.", 0.0, lo=-30.0, hi=30.0)
 
 
 def _hydraulics(data: dict[str, Any]) -> HydraulicsParams:
-    t = _table(data, "hydraulics")
+    t = read_table(data, "hydraulics")
     p = "hydraulics."
-    _check_keys(t, p, {"time_constant_s", "max_pressure_mpa", "delay_s", "rate_limit_mpa_per_s"})
+    check_keys(t, p, {"time_constant_s", "max_pressure_mpa", "delay_s", "rate_limit_mpa_per_s"})
     return HydraulicsParams(
-        time_constant_s=_num(t, "time_constant_s", p, 0.06, lo=0.0, hi=2.0),
-        max_pressure_mpa=_num(t, "max_pressure_mpa", p, 25.0, lo=0.1, hi=25.0),
-        delay_ticks=round(_num(t, "delay_s", p, 0.0, lo=0.0, hi=1.0) / TICK_S),
-        rate_limit_mpa_per_s=_num(t, "rate_limit_mpa_per_s", p, math.inf, lo=0.1),
+        time_constant_s=read_num(t, "time_constant_s", p, 0.06, lo=0.0, hi=2.0),
+        max_pressure_mpa=read_num(t, "max_pressure_mpa", p, 25.0, lo=0.1, hi=25.0),
+        delay_ticks=round(read_num(t, "delay_s", p, 0.0, lo=0.0, hi=1.0) / TICK_S),
+        rate_limit_mpa_per_s=read_num(t, "rate_limit_mpa_per_s", p, math.inf, lo=0.1),
     )
 
 
 def _driver(data: dict[str, Any], set_speed_mps: float) -> DriverParams:
-    t = _table(data, "driver")
+    t = read_table(data, "driver")
     p = "driver."
-    _check_keys(
+    check_keys(
         t,
         p,
         {
@@ -291,28 +214,28 @@ def _driver(data: dict[str, Any], set_speed_mps: float) -> DriverParams:
             "aeb_switch",
         },
     )
-    switch = tuple((te, v > 0.5) for te, v in _events(t, "aeb_switch_events", p))
+    switch = tuple((te, v > 0.5) for te, v in read_events(t, "aeb_switch_events", p))
     return DriverParams(
         set_speed_mps=set_speed_mps,
-        kp_per_s=_num(t, "kp_per_s", p, 0.8, lo=0.0),
-        ki_per_s2=_num(t, "ki_per_s2", p, 0.2, lo=0.0),
-        max_drive_torque_nm=_num(t, "max_drive_torque_nm", p, 4000.0, lo=1.0, hi=5000.0),
-        max_power_w=_num(t, "max_power_w", p, 150000.0, lo=1000.0, hi=1e6),
-        release_delay_s=_num(t, "release_delay_s", p, 0.0, lo=0.0),
-        release_ramp_s=_num(t, "release_ramp_s", p, 0.3, lo=0.0, hi=10.0),
-        keep_pushing=_bool(t, "keep_pushing", p, False),
-        accel_events=_events(t, "accel_events", p),
-        brake_events=_events(t, "brake_events", p),
+        kp_per_s=read_num(t, "kp_per_s", p, 0.8, lo=0.0),
+        ki_per_s2=read_num(t, "ki_per_s2", p, 0.2, lo=0.0),
+        max_drive_torque_nm=read_num(t, "max_drive_torque_nm", p, 4000.0, lo=1.0, hi=5000.0),
+        max_power_w=read_num(t, "max_power_w", p, 150000.0, lo=1000.0, hi=1e6),
+        release_delay_s=read_num(t, "release_delay_s", p, 0.0, lo=0.0),
+        release_ramp_s=read_num(t, "release_ramp_s", p, 0.3, lo=0.0, hi=10.0),
+        keep_pushing=read_bool(t, "keep_pushing", p, False),
+        accel_events=read_events(t, "accel_events", p),
+        brake_events=read_events(t, "brake_events", p),
         aeb_switch_events=switch,
-        aeb_switch_initial=_bool(t, "aeb_switch", p, True),
+        aeb_switch_initial=read_bool(t, "aeb_switch", p, True),
     )
 
 
 def _radar(data: dict[str, Any]) -> RadarParams:
-    t = _table(data, "radar")
+    t = read_table(data, "radar")
     p = "radar."
     names = set(RadarParams.__dataclass_fields__)
-    _check_keys(t, p, names)
+    check_keys(t, p, names)
     kwargs: dict[str, Any] = {}
     for k in t:
         if k == "seed":
@@ -320,7 +243,7 @@ def _radar(data: dict[str, Any]) -> RadarParams:
                 raise ScenarioError(f"{p}seed: must be an integer")
             kwargs[k] = t[k]
         else:
-            kwargs[k] = _num(t, k, p)
+            kwargs[k] = read_num(t, k, p)
     try:
         return RadarParams(**kwargs)
     except ValueError as err:
@@ -336,26 +259,26 @@ def _faults(data: dict[str, Any]) -> tuple[FaultSpec, ...]:
         p = f"faults[{i}]."
         if not isinstance(f, dict):
             raise ScenarioError(f"faults[{i}]: must be a table")
-        _check_keys(f, p, {"kind", "message", "start_s", "end_s", "field", "value"})
-        kind = _str(f, "kind", p)
+        check_keys(f, p, {"kind", "message", "start_s", "end_s", "field", "value"})
+        kind = read_str(f, "kind", p)
         if kind not in FAULT_KINDS:
             raise ScenarioError(f"{p}kind: {kind!r} is not one of {', '.join(FAULT_KINDS)}")
-        msg = _str(f, "message", p)
+        msg = read_str(f, "message", p)
         if msg not in MESSAGE_FIELDS:
             raise ScenarioError(
                 f"{p}message: {msg!r} is not a sensor message ({', '.join(MESSAGE_FIELDS)})"
             )
-        start = _num(f, "start_s", p, lo=0.0)
-        end = _num(f, "end_s", p, lo=start)
+        start = read_num(f, "start_s", p, lo=0.0)
+        end = read_num(f, "end_s", p, lo=start)
         fld: str | None = None
         value: float | None = None
         if kind == "value":
-            fld = _str(f, "field", p)
+            fld = read_str(f, "field", p)
             if fld not in MESSAGE_FIELDS[msg]:
                 raise ScenarioError(
                     f"{p}field: {fld!r} is not a field of {msg} ({', '.join(MESSAGE_FIELDS[msg])})"
                 )
-            value = _num(f, "value", p)
+            value = read_num(f, "value", p)
         elif "field" in f or "value" in f:
             raise ScenarioError(f"{p}field: only a 'value' fault takes field and value")
         out.append(FaultSpec(kind, msg, start, end, fld, value))  # type: ignore[arg-type]
@@ -373,9 +296,9 @@ def _state_list(t: dict[str, Any], key: str) -> tuple[str, ...]:
 
 
 def _expect(data: dict[str, Any]) -> Expectations:
-    t = _table(data, "expect")
+    t = read_table(data, "expect")
     p = "expect."
-    _check_keys(
+    check_keys(
         t,
         p,
         {
@@ -388,7 +311,7 @@ def _expect(data: dict[str, Any]) -> Expectations:
             "min_gap_m",
         },
     )
-    max_state = _str(t, "max_state", p) if "max_state" in t else None
+    max_state = read_str(t, "max_state", p) if "max_state" in t else None
     if max_state is not None and max_state not in STATE_NAMES[:4]:
         raise ScenarioError(
             f"expect.max_state: {max_state!r} is not one of {', '.join(STATE_NAMES[:4])}"
@@ -401,18 +324,18 @@ def _expect(data: dict[str, Any]) -> Expectations:
             f"expect.fault_flags_seen: must be an integer bit mask 1..255, got {flags!r}"
         )
     return Expectations(
-        collision=_bool(t, "collision", p) if "collision" in t else None,
+        collision=read_bool(t, "collision", p) if "collision" in t else None,
         max_state=max_state,
         states_seen=_state_list(t, "states_seen"),
         states_not_seen=_state_list(t, "states_not_seen"),
-        no_braking=_bool(t, "no_braking", p) if "no_braking" in t else None,
+        no_braking=read_bool(t, "no_braking", p) if "no_braking" in t else None,
         fault_flags_seen=flags,
-        min_gap_m=_opt_num(t, "min_gap_m", p, lo=0.0),
+        min_gap_m=read_opt_num(t, "min_gap_m", p, lo=0.0),
     )
 
 
 def _aebd(data: dict[str, Any]) -> tuple[tuple[str, str, object], ...]:
-    t = _table(data, "aebd")
+    t = read_table(data, "aebd")
     out: list[tuple[str, str, object]] = []
     for section, table in t.items():
         if not isinstance(table, dict):
@@ -426,7 +349,7 @@ def _aebd(data: dict[str, Any]) -> tuple[tuple[str, str, object], ...]:
 
 def parse_scenario(data: dict[str, Any], name: str, source: str = "") -> Scenario:
     """Validate a decoded TOML document into a :class:`Scenario` (``ScenarioError`` if bad)."""
-    _check_keys(
+    check_keys(
         data,
         "",
         {
@@ -446,16 +369,16 @@ def parse_scenario(data: dict[str, Any], name: str, source: str = "") -> Scenari
             "aebd",
         },
     )
-    ego = _table(data, "ego")
-    _check_keys(ego, "ego.", {"speed_kph", "speed_mps"})
-    ego_speed = _speed(ego, "speed", "ego.")
+    ego = read_table(data, "ego")
+    check_keys(ego, "ego.", {"speed_kph", "speed_mps"})
+    ego_speed = read_speed(ego, "speed", "ego.")
     lead_speed, gap, present, lead, cut = _lead(data)
     plant, grade = _plant(data)
     try:
         return Scenario(
-            name=_str(data, "name", "", name),
-            description=_str(data, "description", "", ""),
-            duration_s=_num(data, "duration_s", "", lo=TICK_S, hi=600.0),
+            name=read_str(data, "name", "", name),
+            description=read_str(data, "description", "", ""),
+            duration_s=read_num(data, "duration_s", "", lo=TICK_S, hi=600.0),
             ego_speed_mps=ego_speed,
             lead_speed_mps=lead_speed,
             gap_m=gap,

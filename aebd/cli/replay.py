@@ -76,6 +76,12 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
         "each logged AEB_BRAKE_CMD, else every control period",
     )
     parser.add_argument(
+        "--ignore-e2e",
+        action="store_true",
+        help="with --compare: leave CRC and COUNTER out (a log that does not start with "
+        "the daemon, e.g. recording started late)",
+    )
+    parser.add_argument(
         "--max-reported",
         type=int,
         default=5,
@@ -111,6 +117,7 @@ def run(args: argparse.Namespace) -> int:
             out=args.out,
             compare=args.compare,
             max_reported=args.max_reported,
+            ignore_e2e=args.ignore_e2e,
         )
     except LogError as exc:
         return _error(str(exc))
@@ -135,7 +142,8 @@ def run(args: argparse.Namespace) -> int:
     if cmp.first is not None:
         print(f"DIVERGED: {cmp.first.describe()}")
         return EXIT_DIVERGED
-    print(f"MATCH: {cmp.frames_compared} output frames identical bit for bit")
+    how = "identical but for CRC and COUNTER" if args.ignore_e2e else "identical bit for bit"
+    print(f"MATCH: {cmp.frames_compared} output frames {how}")
     return EXIT_OK
 
 

@@ -46,8 +46,9 @@ class LogFrame(NamedTuple):
     is_rx: bool | None
 
 
-def parse_candump_line(text: str) -> tuple[float, int, bytes, bool | None] | str:
-    """Parse one candump -L line: (t_s, id, data, is_rx) or the reason it is unusable."""
+def parse_candump_line(text: str, line: int = 0) -> LogFrame | str | None:
+    """Parse one candump -L line (number ``line``): the frame, the reason it is unusable, or
+    None for a blank line."""
     parts = text.split()
     if len(parts) == 4:
         flag = parts[3]
@@ -59,6 +60,8 @@ def parse_candump_line(text: str) -> tuple[float, int, bytes, bool | None] | str
             return f"unexpected field {flag[:20]!r} after the frame"
     elif len(parts) == 3:
         is_rx = None
+    elif not parts:
+        return None
     else:
         return "not a candump -L line '(TIME) IFACE ID#DATA'"
     stamp = parts[0]
@@ -93,24 +96,7 @@ def parse_candump_line(text: str) -> tuple[float, int, bytes, bool | None] | str
         data = bytes.fromhex(data_text)
     except ValueError:
         return f"bad payload {data_text[:20]!r}"
-    return t_s, can_id & 0x1FFFFFFF, data, is_rx
-
-
-def _bounded_lines(file: TextIO) -> Iterator[str | None]:
-    """Lines of ``file``; None for a line longer than MAX_LINE_CHARS (which is consumed)."""
-    readline = file.readline
-    while True:
-        line = readline(MAX_LINE_CHARS)
-        if not line:
-            return
-        if len(line) == MAX_LINE_CHARS and not line.endswith("\n"):
-            while True:
-                rest = readline(MAX_LINE_CHARS)
-                if not rest or rest.endswith("\n"):
-                    break
-            yield None
-        else:
-            yield line
+    return LogFrame(t_s, can_id & 0x1FFFFFFF, data, line, is_rx)
 
 
 class LogReader:
@@ -196,20 +182,21 @@ class LogReader:
         except OSError as exc:
             raise LogError(f"{self.path}: cannot read: {exc.strerror or exc}") from None
         number = 0
+        readline = file.readline  # with a limit: a line with no end is not read whole
         with file:
             try:
-                for line in _bounded_lines(file):
+                while line := readline(MAX_LINE_CHARS):
                     number += 1
-                    if line is None:
+                    if len(line) == MAX_LINE_CHARS and not line.endswith("\n"):
+                        while (rest := readline(MAX_LINE_CHARS)) and not rest.endswith("\n"):
+                            pass
                         self.note(number, f"line longer than {MAX_LINE_CHARS} characters")
                         continue
-                    if not line.strip():
-                        continue
-                    parsed = parse_candump_line(line)
-                    if isinstance(parsed, str):
+                    parsed = parse_candump_line(line, number)
+                    if isinstance(parsed, LogFrame):
+                        yield parsed
+                    elif parsed is not None:
                         self.note(number, parsed)
-                        continue
-                    yield LogFrame(parsed[0], parsed[1], parsed[2], number, parsed[3])
             except (EOFError, gzip.BadGzipFile) as exc:
                 self.stopped_early = f"{self.path}:{number + 1}: unreadable from here: {exc}"
             except OSError as exc:

@@ -68,14 +68,20 @@ class Recorder:
         if self._error is not None or len(self._queue) >= self._capacity:
             self._dropped_full += 1
             return
-        self._queue.append((arbitration_id, data, t_s, True))
+        # a copy if the caller's buffer is mutable (python-can hands out bytearrays)
+        self._queue.append(
+            (arbitration_id, data if type(data) is bytes else bytes(data), t_s, True)
+        )
 
     def tx(self, arbitration_id: int, data: bytes, t_s: float) -> None:
         """Record a frame we sent (an output) at ``t_s``; never blocks."""
         if self._error is not None or len(self._queue) >= self._capacity:
             self._dropped_full += 1
             return
-        self._queue.append((arbitration_id, data, t_s, False))
+        # a copy if the caller's buffer is mutable (python-can hands out bytearrays)
+        self._queue.append(
+            (arbitration_id, data if type(data) is bytes else bytes(data), t_s, False)
+        )
 
     # -- status ------------------------------------------------------------------------
 
@@ -151,7 +157,7 @@ class Recorder:
                     make_message(arbitration_id, data, t_s, is_rx, self._channel)
                 )
                 self._written += 1
-            except (OSError, ValueError) as exc:
+            except Exception as exc:  # whatever the writer raises, control carries on
                 self._dropped_error += 1
                 self._fail(exc)
 
@@ -174,5 +180,5 @@ def open_recorder(path: Path, channel: str = "can0", capacity: int = DEFAULT_CAP
     the file cannot be opened.
     """
     path = Path(path)
-    channel = "_".join(str(channel).split()) or "can0"  # one word: a candump -L field
+    channel = "_".join(str(channel or "").split()) or "can0"  # one word: a candump -L field
     return Recorder(open_writer(path, channel), channel=channel, name=str(path), capacity=capacity)

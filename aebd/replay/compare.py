@@ -16,15 +16,16 @@ from __future__ import annotations
 
 from collections import Counter, deque
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 #: Pending frames kept per side and message before the oldest is given up as unmatched.
 MAX_PENDING = 64
 
 
-@dataclass(frozen=True, slots=True)
-class Where:
-    """A position in the replay: the cycle (SIM_TICK in lockstep), its time and log line."""
+class Where(NamedTuple):
+    """A position in the replay: the cycle (SIM_TICK in lockstep), its time and log line.
+
+    A NamedTuple (immutable, and cheap to make: there is one per output frame)."""
 
     cycle: int
     t_s: float
@@ -102,9 +103,16 @@ class Comparator:
     """Pairs logged and replayed output frames; see the module docstring."""
 
     def __init__(
-        self, dbc: Any, output_ids: frozenset[int], max_pending: int = MAX_PENDING
+        self,
+        dbc: Any,
+        output_ids: frozenset[int],
+        max_pending: int = MAX_PENDING,
+        ignore: frozenset[str] = frozenset(),
     ) -> None:
+        """``ignore``: DBC signal names not compared (``{"CRC", "COUNTER"}`` for a log that
+        does not start with the daemon, whose counters are then out of step)."""
         self._dbc = dbc  # cantools database, for signal-level reports
+        self._ignore = ignore
         self._names: dict[int, str] = {}
         for frame_id in output_ids:
             try:
@@ -169,6 +177,8 @@ class Comparator:
 
     def _pair(self, arbitration_id: int) -> None:
         logged, replayed = self._logged[arbitration_id], self._replayed[arbitration_id]
+        if not logged.queue or not replayed.queue:
+            return
         while logged.queue and replayed.queue:
             log_data, log_where = logged.queue[0]
             rep_data, rep_where = replayed.queue[0]
@@ -189,12 +199,18 @@ class Comparator:
         self._compared[name] += 1
         if logged == replayed:
             return
+        changed = self._changed_signals(arbitration_id, logged, replayed)
+        if self._ignore:
+            changed = [c for c in changed if c not in self._ignore]
+            if not changed:
+                return
         self._mismatched[name] += 1
         if self._first is None:  # values (a full decode) only for the first divergence
             diffs = self._signal_diffs(arbitration_id, logged, replayed)
+            diffs = [d for d in diffs if d[0] not in self._ignore] or diffs
             signal, log_value, rep_value = diffs[0]
             self._first = Divergence(name, signal, log_value, rep_value, where)
-        for signal in self._changed_signals(arbitration_id, logged, replayed):
+        for signal in changed:
             self._by_signal[f"{name}.{signal}"] += 1
 
     def _changed_signals(self, arbitration_id: int, logged: bytes, replayed: bytes) -> list[str]:

@@ -171,6 +171,16 @@ class Replay:
         if self._out is not None:
             self._out.rx(frame.arbitration_id, frame.data, frame.t_s)
 
+    def _feed_all(self, frames: list[LogFrame], now_s: float) -> None:
+        """:meth:`_feed` for a batch (the lockstep tick's frames), without a call per frame."""
+        on_frame = self._cycle.on_frame
+        for f in frames:
+            on_frame(f.arbitration_id, f.data, now_s)
+        self.stats.inputs_fed += len(frames)
+        if self._out is not None:
+            for f in frames:
+                self._out.rx(f.arbitration_id, f.data, f.t_s)
+
     def _run_cycle(self, now_s: float, send_status: bool, where: Where) -> None:
         frames = self._cycle.run(now_s, send_status)
         self.stats.cycles += 1
@@ -227,39 +237,47 @@ class Replay:
         last_tick: int | None = None
         last_now_s = 0.0
         cycle = -1
+        known_inputs = self._known_inputs
+        aebd_side = self._aebd_side
+        stats = self.stats
         for frame in frames:
-            kind = self._classify(frame)
-            if kind == "input":
+            fid = frame.arbitration_id
+            # the common case inline (it is most frames): an input, kept for its tick
+            if fid in known_inputs or (aebd_side and frame.is_rx and fid in AEBD_OUTPUT_IDS):
+                if stats.first_t_s is None:
+                    stats.first_t_s = frame.t_s
+                stats.last_t_s = frame.t_s
                 if len(pending) >= MAX_PENDING_INPUTS:
                     for p in pending:
                         self._feed(p, last_now_s)
                     pending.clear()
                 pending.append(frame)
-            elif kind == "output":
+                continue
+            kind = self._classify(frame)
+            if kind == "output":
                 self._logged_output(frame, cycle, last_tick)
             elif kind == "clock":
                 res = decode(self._db, frame.arbitration_id, frame.data)
                 msg = res.message
                 if not isinstance(msg, SimClock) or msg.period_us <= 0:
-                    self.stats.bad_clock_frames += 1
-                    self.stats.note(
+                    stats.bad_clock_frames += 1
+                    stats.note(
                         f"line {frame.line}: unusable SIM_CLOCK "
                         f"({res.detail or 'period 0'}); skipped"
                     )
                     continue
                 if msg.tick == last_tick:
-                    self.stats.repeated_ticks += 1
+                    stats.repeated_ticks += 1
                     continue
                 if last_tick is not None and msg.tick < last_tick:
-                    self.stats.restarts += 1
-                    self.stats.note(
+                    stats.restarts += 1
+                    stats.note(
                         f"line {frame.line}: SIM_CLOCK went back from tick "
                         f"{last_tick} to {msg.tick}: controller reset"
                     )
                     self._cycle.reset()
                 now_s = lockstep_time_s(msg.tick, msg.period_us)
-                for p in pending:
-                    self._feed(p, now_s)
+                self._feed_all(pending, now_s)
                 pending.clear()
                 if self._out is not None:
                     self._out.rx(frame.arbitration_id, frame.data, frame.t_s)

@@ -64,8 +64,12 @@ def replay_file(
     out: Path | None = None,
     compare: bool = False,
     max_reported: int = 5,
+    ignore_e2e: bool = False,
 ) -> ReplayOutcome:
     """Replay ``path``; :class:`LogError` (one line) if the log is unusable.
+
+    ``ignore_e2e``: compare without CRC and COUNTER (a log that does not start with the
+    daemon has its counters out of step).
 
     A first streaming pass (:func:`detect_log`, which stops at the first AEB_BRAKE_CMD) finds
     the clock, unless given, and whether aebd recorded the log itself. ``out`` gets the fed
@@ -74,7 +78,8 @@ def replay_file(
     path = Path(path)
     kind = detect_log(_reader(path, 0))
     reader = _reader(path, max_reported)
-    comparator = Comparator(db.dbc, AEBD_OUTPUT_IDS) if compare else None
+    ignore = frozenset({"CRC", "COUNTER"}) if ignore_e2e else frozenset()
+    comparator = Comparator(db.dbc, AEBD_OUTPUT_IDS, ignore=ignore) if compare else None
     writer = SyncWriter(open_writer(out)) if out is not None else None
     cycle = ControlCycle(config, db)
     engine = Replay(

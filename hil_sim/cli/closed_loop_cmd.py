@@ -43,6 +43,12 @@ def add_subparser(sub: Any) -> None:
         help="where the report, figure and aebd log go (default hil_sim_out)",
     )
     p.add_argument("--no-plot", action="store_true", help="skip the figure")
+    p.add_argument(
+        "--realtime",
+        action="store_true",
+        help="run aebd on its monotonic clock and the simulator at 500 Hz real "
+        "time instead of lockstep",
+    )
     add_timing_arguments(p)
     p.set_defaults(func=_run)
 
@@ -56,7 +62,14 @@ def _run(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     opts = LockstepOptions(args.timeout, args.retries, args.startup_timeout)
     try:
-        res = run_closed_loop(scenario, args.out, cfg, options=opts, plot=not args.no_plot)
+        res = run_closed_loop(
+            scenario,
+            args.out,
+            cfg,
+            options=opts,
+            plot=not args.no_plot,
+            mode="realtime" if args.realtime else "lockstep",
+        )
     except ClosedLoopError as e:
         err(str(e))
         return EXIT_FAIL

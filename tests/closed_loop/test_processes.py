@@ -142,16 +142,41 @@ def test_realtime_against_the_daemon_on_its_own_clock(tmp_path: Path) -> None:
 @pytest.mark.slow
 def test_closed_loop_and_sweep_commands(tmp_path: Path) -> None:
     cl = subprocess.run(
-        [sys.executable, "-m", "hil_sim", "closed-loop", "--scenario", "fault_radar_silence",
-         "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
+        [
+            sys.executable,
+            "-m",
+            "hil_sim",
+            "closed-loop",
+            "--scenario",
+            "fault_radar_silence",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert cl.returncode == 0, cl.stdout + cl.stderr
     assert cl.stdout.startswith("bus: ") and "expectations met" in cl.stdout
     rep = json.loads((tmp_path / "fault_radar_silence.json").read_text())
     assert rep["fault_flags_seen"] & 1 and rep["daemon_problem"] is None
     assert (tmp_path / "fault_radar_silence.png").stat().st_size > 10_000
     sw = subprocess.run(
-        [sys.executable, "-m", "hil_sim", "sweep", "--scenario", "steady_following",
-         "--markdown", "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
+        [
+            sys.executable,
+            "-m",
+            "hil_sim",
+            "sweep",
+            "--scenario",
+            "steady_following",
+            "--markdown",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert sw.returncode == 0, sw.stdout + sw.stderr
     assert "| steady_following | no |" in sw.stdout
 
@@ -161,9 +186,23 @@ def test_closed_loop_reports_a_daemon_that_exits_at_once(tmp_path: Path) -> None
     bad = tmp_path / "bad.toml"
     bad.write_text("[algorithm]\nttc_brake_s = -3.0\n")
     cl = subprocess.run(
-        [sys.executable, "-m", "hil_sim", "closed-loop", "--scenario", "steady_following",
-         "--aebd-config", str(bad), "--out", str(tmp_path), "--no-plot"],
-        capture_output=True, text=True, timeout=120)
+        [
+            sys.executable,
+            "-m",
+            "hil_sim",
+            "closed-loop",
+            "--scenario",
+            "steady_following",
+            "--aebd-config",
+            str(bad),
+            "--out",
+            str(tmp_path),
+            "--no-plot",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert cl.returncode == 1
     assert "controller process exited at tick 0" in cl.stderr
     assert "ttc_brake_s" in cl.stdout  # the daemon's own line, from its log

@@ -36,6 +36,22 @@ def test_changed_config_is_exit_1_naming_tick_and_signal(
     assert "mismatches per signal:" in out
 
 
+def test_ignore_e2e_compares_a_log_that_starts_late(
+    capsys: pytest.CaptureFixture[str], synth_log: Path, tmp_path: Path
+) -> None:
+    """A log whose recording starts in a quiet stretch: the replayed counters start at 0,
+    the logged ones do not. Bit for bit it diverges in COUNTER; --ignore-e2e matches."""
+    lines = synth_log.read_text().splitlines(keepends=True)
+    start = next(i for i, x in enumerate(lines) if " 7F0#07000000" in x)  # SIM_TICK 7
+    start = next(i for i in range(start, 0, -1) if " 120#" in lines[i])  # its first frame
+    late = tmp_path / "late.log"
+    late.write_text("".join(lines[start : start + 1000]))
+    code, out, _ = _run(capsys, str(late), "--compare")
+    assert code == 1 and ".COUNTER" in out
+    code, out, _ = _run(capsys, str(late), "--compare", "--ignore-e2e")
+    assert code == 0 and "identical but for CRC and COUNTER" in out, out
+
+
 def test_without_compare_replays_and_writes_out(
     capsys: pytest.CaptureFixture[str], synth_log: Path, tmp_path: Path
 ) -> None:

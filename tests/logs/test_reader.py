@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from aebd.logs import LogError, open_log
+from aebd.logs import LogError, LogFrame, open_log
 from aebd.logs.reader import MAX_LINE_CHARS, parse_candump_line
 
 GOOD = "(1700000000.123456) can0 120#0011223344556677"
@@ -28,7 +28,13 @@ GOOD = "(1700000000.123456) can0 120#0011223344556677"
     ],
 )
 def test_good_lines(line: str, expected: tuple[float, int, bytes, bool | None]) -> None:
-    assert parse_candump_line(line) == expected
+    t_s, fid, data, is_rx = expected
+    assert parse_candump_line(line, 7) == LogFrame(t_s, fid, data, 7, is_rx)
+
+
+@pytest.mark.parametrize("line", ["", "\n", "   \t \n"])
+def test_blank_lines_are_nothing(line: str) -> None:
+    assert parse_candump_line(line) is None
 
 
 @pytest.mark.parametrize(

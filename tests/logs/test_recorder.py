@@ -140,11 +140,19 @@ def test_close_is_idempotent_and_context_manager_closes(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize(
     ("channel", "written"),
-    [("", "can0"), ("vcan0", "vcan0"), ("239.74.163.2", "239.74.163.2"), ("my bus", "my_bus")],
+    [
+        (None, "can0"),
+        ("", "can0"),
+        ("vcan0", "vcan0"),
+        ("239.74.163.2", "239.74.163.2"),
+        ("my bus", "my_bus"),
+    ],
 )
-def test_channel_name_is_one_candump_field(tmp_path: Path, channel: str, written: str) -> None:
+def test_channel_name_is_one_candump_field(
+    tmp_path: Path, channel: str | None, written: str
+) -> None:
     path = tmp_path / "run.log"
-    with open_recorder(path, channel=channel) as rec:
+    with open_recorder(path, channel=channel) as rec:  # type: ignore[arg-type]
         rec.rx(0x120, b"\x11" * 8, 0.5)
     assert path.read_text() == f"(0.500000) {written} 120#1111111111111111 R\n"
     assert len(list(open_log(path))) == 1
@@ -173,3 +181,16 @@ def test_real_enospc_from_dev_full(tmp_path: Path, caplog: pytest.LogCaptureFixt
         rec.close()
     assert rec.error is not None and "No space left on device" in rec.error
     assert len([r for r in caplog.records if r.levelno == logging.ERROR]) == 1
+
+
+def test_a_mutable_buffer_is_copied_when_recorded() -> None:
+    sink = _BlockingSink()
+    rec = Recorder(sink)
+    rec.rx(0x130, b"\x00" * 8, 0.0)
+    assert sink.entered.wait(10.0)  # the writer is busy: the next frame waits in the queue
+    buf = bytearray(b"\x11" * 8)
+    rec.rx(0x120, buf, 0.5)  # type: ignore[arg-type]
+    buf[:] = b"\x22" * 8  # the caller reuses its buffer at once
+    sink.release.set()
+    rec.close()
+    assert bytes(sink.messages[1].data) == b"\x11" * 8

@@ -10,7 +10,7 @@ from aebd.physics import braking_force_n
 from hil_sim.models.wheels import wheel_step
 
 TYRE = TyreParams()
-I, R, FLOOR = 0.9, 0.353, 0.5
+INERTIA, R, FLOOR = 0.9, 0.353, 0.5
 
 
 @settings(max_examples=300, deadline=None, derandomize=True)
@@ -22,18 +22,18 @@ I, R, FLOOR = 0.9, 0.353, 0.5
     brake=st.floats(0.0, 6000.0),
     dt=st.sampled_from([0.0005, 0.001, 0.002]),
 )
-def test_solution_satisfies_backward_euler_or_locks(v: float, slip0: float, load: float,
-                                                    net: float, brake: float,
-                                                    dt: float) -> None:
+def test_solution_satisfies_backward_euler_or_locks(
+    v: float, slip0: float, load: float, net: float, brake: float, dt: float
+) -> None:
     w0 = max(v * (1.0 - slip0) / R, 0.0)
-    w1, fb = wheel_step(w0, v, load, net, brake, dt, I, R, TYRE, FLOOR)
+    w1, fb = wheel_step(w0, v, load, net, brake, dt, INERTIA, R, TYRE, FLOOR)
     assert w1 >= 0.0
 
     def residual(w: float) -> float:
         f = braking_force_n((v - R * w) / max(v, FLOOR), load, TYRE)
-        return I * (w - w0) / dt - (net - brake) - R * f
+        return INERTIA * (w - w0) / dt - (net - brake) - R * f
 
-    scale = I * max(w0, 1.0) / dt + abs(net) + brake + R * load
+    scale = INERTIA * max(w0, 1.0) / dt + abs(net) + brake + R * load
     if w1 == 0.0:
         assert residual(0.0) >= -1e-6 * scale  # the brake can hold the wheel at rest
     else:

@@ -147,7 +147,14 @@ def test_raw_socket_sees_error_flag(vcan0: str) -> None:
     sock.bind((vcan0,))
     tx = _bus(vcan0)
     try:
-        tx.send(can.Message(arbitration_id=CAN_ERR_CRTL, is_error_frame=True, data=bytes(8)))
+        tx.send(
+            can.Message(
+                arbitration_id=CAN_ERR_CRTL,
+                is_error_frame=True,
+                data=bytes(8),
+                is_extended_id=False,
+            )
+        )
         got = _drain_raw(sock, quiet_s=0.5)
     finally:
         sock.close()

@@ -39,7 +39,7 @@ def say(msg: str) -> None:
 def cache_dir() -> Path:
     """/var/cache/aebd-vcan-bench for root, ~/.cache/aebd-vcan-bench otherwise."""
     if os.geteuid() == 0:
-        return Path("/var/cache/aebd-vcan-bench")
+        return SYSTEM_CACHE
     return Path.home() / ".cache" / "aebd-vcan-bench"
 
 
@@ -80,15 +80,20 @@ def find_busybox() -> Path | None:
     return None
 
 
+SYSTEM_CACHE = Path("/var/cache/aebd-vcan-bench")
+
+
 def cached_kernel() -> tuple[str, Path] | None:
-    """(abi, directory) of the newest complete kernel in the cache."""
-    root = cache_dir() / "kernel"
-    if not root.is_dir():
-        return None
-    ready = sorted((p.parent for p in root.glob("*/ready.json")), key=lambda p: p.stat().st_mtime)
-    if not ready:
-        return None
-    return ready[-1].name, ready[-1]
+    """(abi, directory) of the newest complete kernel in our cache, else in root's."""
+    for base in dict.fromkeys((cache_dir(), SYSTEM_CACHE)):
+        root = base / "kernel"
+        ready = sorted(
+            (p.parent for p in root.glob("*/ready.json") if os.access(p, os.R_OK)),
+            key=lambda p: p.stat().st_mtime,
+        )
+        if ready:
+            return ready[-1].name, ready[-1]
+    return None
 
 
 class _Apt:
