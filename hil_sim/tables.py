@@ -49,6 +49,11 @@ PAPER: tuple[tuple[str, str, str, str], ...] = (
     ("full braking released", "paper_full", "full_release_s", "~2.31 s"),
     ("gap lost during full braking", "paper_full", "gap_lost_full_m", "~2.4 m"),
     ("collision", "paper_full", "collision", "no"),
+    ("full braking starts", "paper_full_grippy_tyre", "first_full_s", "~0.4 s after partial"),
+    ("full braking after partial", "paper_full_grippy_tyre", "full_after_partial_s", "~0.4 s"),
+    ("full braking released", "paper_full_grippy_tyre", "full_release_s", "~2.31 s"),
+    ("gap lost during full braking", "paper_full_grippy_tyre", "gap_lost_full_m", "~2.4 m"),
+    ("collision", "paper_full_grippy_tyre", "collision", "no"),
 )
 
 

@@ -144,3 +144,21 @@ def test_full_gap_lost_during_full_braking_is_of_the_papers_order() -> None:
     rep = full().report
     assert rep["gap_lost_full_m"] is not None, describe(full())
     assert 0.5 <= rep["gap_lost_full_m"] <= 6.0, describe(full())
+
+
+@functools.cache
+def full_grippy() -> RunResult:
+    return run_in_process("paper_full_grippy_tyre")
+
+
+def test_full_with_a_tyre_that_slides_near_its_peak_matches_the_papers_shape() -> None:
+    """Lead at -8 m/s^2, plant tyre keeping ~0.95 of its peak when locked (as CarSim's)."""
+    res = full_grippy()
+    rep = res.report
+    assert not rep["collision"], describe(res)
+    assert rep["first_full_s"] is not None and rep["full_release_s"] is not None, describe(res)
+    a = arrays(res.sim.trace)
+    k = int(round(rep["full_release_s"] / 0.002))
+    assert a["ego_speed_mps"][k] > 1.0, f"FULL released only at standstill\n{describe(res)}"
+    assert a["ego_speed_mps"][k] <= a["lead_speed_mps"][k] + 0.1, describe(res)
+    assert 0.5 <= rep["gap_lost_full_m"] <= 6.0, describe(res)

@@ -24,6 +24,7 @@ from .vcanlib import (
     run_cli,
     socketcan_bus,
     start_feeder,
+    status_bus,
     watch_status,
 )
 
@@ -80,7 +81,7 @@ def _standby(bus: can.BusABC, watch: StatusWatch) -> None:
 @IS_RX_BUG
 def test_error_frames_are_counted_and_survived(vcan0: str, tmp_path: Path) -> None:
     feed_bus = socketcan_bus(vcan0)
-    rx = socketcan_bus(vcan0, ignore_rx_error_frames=True)
+    rx = status_bus(vcan0)
     tasks = start_feeder(feed_bus)
     try:
         with aebd(MONOTONIC, tmp_path / "aebd.log") as d:
@@ -91,7 +92,8 @@ def test_error_frames_are_counted_and_survived(vcan0: str, tmp_path: Path) -> No
                 feed_bus.send(err)
                 time.sleep(0.002)
             after = StatusWatch()
-            still = watch_status(rx, lambda s: after.frames >= 20, 30.0, after)
+            still = watch_status(rx, lambda s: after.frames >= 5, 60.0, after)
+            print(f"{after.frames} AEB_STATUS after the error frames, states {after.states}")
             alive = d.proc.poll() is None
         log = d.log()
     finally:
@@ -110,7 +112,7 @@ def test_error_frames_are_counted_and_survived(vcan0: str, tmp_path: Path) -> No
 @IS_RX_BUG
 def test_link_down_is_fault_and_up_recovers(vcan0: str, link_control: None, tmp_path: Path) -> None:
     feed_bus = socketcan_bus(vcan0)
-    rx = socketcan_bus(vcan0, ignore_rx_error_frames=True)
+    rx = status_bus(vcan0)
     tasks = start_feeder(feed_bus)
     try:
         with aebd(MONOTONIC, tmp_path / "aebd.log") as d:

@@ -164,3 +164,10 @@ def run_cli(args: list[str], timeout_s: float = 180.0) -> subprocess.CompletedPr
 
 def socketcan_bus(channel: str, **kwargs: Any) -> can.BusABC:
     return can.Bus(interface="socketcan", channel=channel, **kwargs)
+
+
+def status_bus(channel: str) -> can.BusABC:
+    """AEB_STATUS only, filtered in the kernel: the test's (slow, emulated) Python then
+    does not have to read the thousands of sensor frames per second too."""
+    only_status = [{"can_id": STATUS_ID, "can_mask": 0x7FF, "extended": False}]
+    return socketcan_bus(channel, can_filters=only_status, ignore_rx_error_frames=True)
