@@ -78,6 +78,24 @@ def mode() -> str:
     return "guest"
 
 
+def test_output_markers_are_stripped_and_status_kept(capsysbinary: Any) -> None:
+    """The guest's READY/EXIT markers, split anywhere across reads (no guest needed)."""
+    sys.path.insert(0, str(ROOT))
+    from tools.vcan_bench.guest import _Stream
+
+    data = b"early\n\x1eabcd READY\nhello\nno newline\x1eabcd EXIT 7\nafter"
+    for step in (1, 2, 3, 7, len(data)):
+        stream = _Stream("abcd")
+        for i in range(0, len(data), step):
+            stream.feed(data[i : i + step], 1.0)
+        stream.flush()
+        assert capsysbinary.readouterr().out == b"early\nhello\nno newline"
+        assert (stream.status, stream.ready_at) == (7, 1.0)
+    early = _Stream("abcd")
+    early.feed(b"mount failed\n\x1eabcd EXIT 125\n", 0.0)  # init gave up before READY
+    assert early.status == 125 and early.ready_at is None
+
+
 def test_exit_status_and_output(mode: str) -> None:
     res = bench(["run", "--", "sh", "-c", "echo out-line; echo err-line >&2; exit 7"])
     assert res.returncode == 7

@@ -34,8 +34,24 @@ class EgoPlan:
     ego_accel_mps2: tuple[float, ...]
 
 
+#: Relative deceleration used where the TTC profile is unreachable, as a multiple of the
+#: no-collision boundary s'^2 / (2 s). At 2, s'' = s'^2 / s makes the closing speed
+#: proportional to the gap (s' = v0 s / s0): the gap decays but never reaches zero.
+NO_COLLISION_MARGIN = 2.0
+
+
 def gap_accel_mps2(gap_m: float, rel_speed_mps: float, ttc_s: float) -> float:
-    """Right-hand side of the gap ODE: ``s'' = -2 (s' TTC + s) / TTC^2``."""
+    """Right-hand side of the gap ODE: ``s'' = -2 (s' TTC + s) / TTC^2`` on the first-root branch.
+
+    While closing (``s' < 0``) with ``s'' > 0``, the smallest root of Eq. 1 lies in
+    ``[s/|s'|, 2 s/|s'|]``: a profile value ``TTC > 2 s / |s'|`` is not reachable as TTC*, and
+    the plain ODE then makes TTC(t) the *larger* root, a motion that needs less braking while
+    the real TTC* keeps falling. There the plan asks instead for the relative acceleration that
+    stops the closing before contact, ``NO_COLLISION_MARGIN * s'^2 / (2 s)`` (TTC* = infinity,
+    which is above ttc_brake). At the boundary the plain ODE equals ``s'^2 / (2 s)``.
+    """
+    if rel_speed_mps < 0.0 and gap_m > 0.0 and -rel_speed_mps * ttc_s > 2.0 * gap_m:
+        return NO_COLLISION_MARGIN * rel_speed_mps * rel_speed_mps / (2.0 * gap_m)
     return -2.0 * (rel_speed_mps * ttc_s + gap_m) / (ttc_s * ttc_s)
 
 
@@ -62,7 +78,7 @@ def plan_ego(
     vl = lead_speed_mps if lead_speed_mps > 0.0 else 0.0
     ttc_0 = c0
     al_0 = a_lo if b0 < a_lo else (a_hi if b0 > a_hi else b0)
-    acc = -2.0 * (v * ttc_0 + s) / (ttc_0 * ttc_0)
+    acc = gap_accel_mps2(s, v, ttc_0)
     if vl == 0.0 and al_0 < 0.0:
         al_0 = 0.0
     gaps = [s]
@@ -78,21 +94,19 @@ def plan_ego(
         t1 = (k + 1) * h
         y_m = c0 + tm * (c1 + tm * (c2 + tm * c3))
         y_1 = c0 + t1 * (c1 + t1 * (c2 + t1 * c3))
-        inv_m2 = 2.0 / (y_m * y_m)
-        inv_12 = 2.0 / (y_1 * y_1)
         # Stage 1 reuses the acceleration computed at the previous grid point.
         s2 = s + half_h * v
         v2 = v + half_h * acc
-        k2v = -(v2 * y_m + s2) * inv_m2
+        k2v = gap_accel_mps2(s2, v2, y_m)
         s3 = s + half_h * v2
         v3 = v + half_h * k2v
-        k3v = -(v3 * y_m + s3) * inv_m2
+        k3v = gap_accel_mps2(s3, v3, y_m)
         s4 = s + h * v3
         v4 = v + h * k3v
-        k4v = -(v4 * y_1 + s4) * inv_12
+        k4v = gap_accel_mps2(s4, v4, y_1)
         s += h6 * (v + 2.0 * v2 + 2.0 * v3 + v4)
         v += h6 * (acc + 2.0 * k2v + 2.0 * k3v + k4v)
-        acc = -(v * y_1 + s) * inv_12
+        acc = gap_accel_mps2(s, v, y_1)
         al_m = b0 + tm * (b1 + tm * b2)
         al_m = a_lo if al_m < a_lo else (a_hi if al_m > a_hi else al_m)
         al_1 = b0 + t1 * (b1 + t1 * b2)

@@ -103,7 +103,7 @@ class TyreParams:
     p_cx1: float = 1.6
     p_dx1: float = 1.0
     p_dx2: float = -0.08
-    p_ex1: float = 0.6
+    p_ex1: float = 0.8
     p_kx1: float = 21.0
     p_kx2: float = 13.0
     p_kx3: float = -0.4

@@ -110,7 +110,17 @@ def test_full_partial_braking_comes_first() -> None:
     braking = [name for _, name in rep["state_sequence"] if name not in ("STANDBY",)]
     assert braking and braking[0] == "PARTIAL_RECOVERY", describe(full())
     assert rep["first_full_s"] is not None, describe(full())
-    assert rep["first_brake_request_s"] < rep["first_full_s"]
+    # The recovery zone is active (BRAKE_REQ_ACTIVE 1, AEB_MODE RECOVERY) before FULL, for about
+    # the paper's 0.4 s. Its first plan asks for (almost) no pressure: it is made 40 ms into the
+    # lead's braking ramp and sees -1.6 m/s^2 (docs/algorithm.md, appendix), so the pressure
+    # request itself may start with FULL; that is what the paper calls "insufficient".
+    a = arrays(full().sim.trace)
+    t = a["t_s"]
+    recovery = (a["mode"] == 1) & a["req_active"].astype(bool)
+    assert recovery.any(), describe(full())
+    first_recovery_s = float(t[np.flatnonzero(recovery)[0]])
+    assert 0.2 <= rep["first_full_s"] - first_recovery_s <= 0.8, describe(full())
+    assert rep["first_brake_request_s"] <= rep["first_full_s"]
 
 
 def test_full_braking_starts_once_ttc_is_below_ttc_emerg() -> None:
@@ -158,7 +168,7 @@ def test_full_with_a_tyre_that_slides_near_its_peak_matches_the_papers_shape() -
     assert not rep["collision"], describe(res)
     assert rep["first_full_s"] is not None and rep["full_release_s"] is not None, describe(res)
     a = arrays(res.sim.trace)
-    k = int(round(rep["full_release_s"] / 0.002))
+    k = round(rep["full_release_s"] / 0.002)
     assert a["ego_speed_mps"][k] > 1.0, f"FULL released only at standstill\n{describe(res)}"
     assert a["ego_speed_mps"][k] <= a["lead_speed_mps"][k] + 0.1, describe(res)
     assert 0.5 <= rep["gap_lost_full_m"] <= 6.0, describe(res)

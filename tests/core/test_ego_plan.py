@@ -194,3 +194,32 @@ def test_fit_is_anchored_at_the_newest_sample(onset_k: int) -> None:
     # Between radar samples (t0 after the newest sample) the anchor still holds at t_n.
     later = fit_lead(_history(times, accels), times[-1] + 0.001, -12.0, 5.0, 0.0)
     assert later.accel_mps2(-0.001) == pytest.approx(accels[-1], abs=1e-9)
+
+
+def test_unreachable_ttc_profile_plans_no_collision_instead_of_the_larger_root() -> None:
+    """Closing at 6 m/s on 12 m, TTC* can be at most 2 s / |v| = 4 s: a profile to 5 s is
+    unreachable. The plain ODE would follow the larger root (TTC(t) = 5 s while the real TTC*
+    falls); the guarded plan asks for the no-collision relative deceleration instead."""
+    gap, rel_v, rel_a = 12.0, -6.0, 1.44
+    ttc0 = ttc_star(gap, rel_v, rel_a)
+    profile = ttc_profile(ttc0, 0.0, 5.0, T)
+    plan = plan_ego(profile, gap, rel_v, 16.67, NO_LEAD_ACCEL, 200)
+    rows = zip(plan.tau_s, plan.gap_m, plan.rel_speed_mps, plan.rel_accel_mps2, strict=True)
+    guarded = 0
+    for tau, s, v, a in rows:
+        assert s > 0.0
+        if v < 0.0 and profile.value(tau) * -v > 2.0 * s:
+            guarded += 1
+            assert a >= v * v / (2.0 * s)  # at or beyond the no-collision boundary
+    assert guarded > 0
+    end = len(plan.gap_m) - 1
+    assert ttc_star(plan.gap_m[end], plan.rel_speed_mps[end], plan.rel_accel_mps2[end]) == math.inf
+    # The unguarded ODE on the same profile: TTC(t) is then the larger root, TTC* stays finite.
+    s_, v_ = gap, rel_v
+    h = T / 2000
+    for k in range(2000):
+        y = profile.value(k * h)
+        v_ += h * (-2.0 * (v_ * y + s_) / (y * y))
+        s_ += h * v_
+    a_end = -2.0 * (v_ * 5.0 + s_) / 25.0
+    assert ttc_star(s_, v_, a_end) < 5.0 - 0.5

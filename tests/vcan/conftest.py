@@ -34,7 +34,7 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         return
     skip = pytest.mark.skip(reason=SKIP_REASON)
     for item in items:
-        if "vcan" in item.keywords:
+        if item.get_closest_marker("vcan") is not None:
             item.add_marker(skip)
 
 

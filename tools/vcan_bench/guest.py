@@ -100,35 +100,34 @@ class _Stream:
     """Forward guest output, strip the READY/EXIT markers, keep the status."""
 
     def __init__(self, nonce: str) -> None:
-        self.ready = b"\x1e" + nonce.encode() + b" READY\n"
-        self.exit = b"\x1e" + nonce.encode() + b" EXIT "
+        self.prefix = b"\x1e" + nonce.encode() + b" "  # then READY or EXIT <status>, newline
         self.buf = b""
         self.ready_at: float | None = None
         self.status: int | None = None
 
     def feed(self, data: bytes, now: float) -> None:
+        if self.status is not None:
+            return  # after the exit marker only the guest's power-off follows
         self.buf += data
-        while True:
-            marker = self.exit if self.ready_at is not None else self.ready
-            pos = self.buf.find(marker)
+        while self.status is None:
+            pos = self.buf.find(self.prefix)
             if pos < 0:
-                keep = len(marker) + 8
-                self._emit(self.buf[:-keep] if len(self.buf) > keep else b"")
-                self.buf = self.buf[-keep:] if len(self.buf) > keep else self.buf
+                keep = len(self.prefix) - 1  # may be the start of a marker
+                self._emit(self.buf[:-keep])
+                self.buf = self.buf[-keep:]
                 return
             self._emit(self.buf[:pos])
-            rest = self.buf[pos + len(marker) :]
-            if marker is self.ready:
-                self.ready_at = now
-                self.buf = rest
-                continue
-            end = rest.find(b"\n")
+            self.buf = self.buf[pos:]
+            end = self.buf.find(b"\n")
             if end < 0:
-                self.buf = self.buf[pos:]
                 return
-            self.status = int(rest[:end] or b"125")
-            self.buf = b""
-            return
+            word = self.buf[len(self.prefix) : end]
+            self.buf = self.buf[end + 1 :]
+            if word == b"READY":
+                self.ready_at = now
+            elif word.startswith(b"EXIT "):
+                self.status = int(word[5:]) if word[5:].isdigit() else 125
+                self.buf = b""
 
     def flush(self) -> None:
         self._emit(self.buf)
