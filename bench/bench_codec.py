@@ -50,8 +50,10 @@ def timed_us(fn: Callable[[], object], n: int) -> list[float]:
 def report(name: str, samples_us: list[float]) -> None:
     samples_us.sort()
     p99 = samples_us[int(0.99 * (len(samples_us) - 1))]
-    print(f"{name:<34} median {statistics.median(samples_us):7.2f} us   p99 {p99:7.2f} us"
-          f"   max {samples_us[-1]:8.2f} us   (n={len(samples_us)})")
+    print(
+        f"{name:<34} median {statistics.median(samples_us):7.2f} us   p99 {p99:7.2f} us"
+        f"   max {samples_us[-1]:8.2f} us   (n={len(samples_us)})"
+    )
 
 
 def main() -> None:
@@ -72,13 +74,14 @@ def main() -> None:
     fid, data = frame.arbitration_id, frame.data
     report("decode RADAR_LEAD", timed_us(lambda: decode(db, fid, data), n))
     wheel = enc.encode(SENSORS[1])
-    report("decode WHEEL_SPEEDS", timed_us(lambda: decode(db, wheel.arbitration_id,
-                                                          wheel.data), n))
+    report("decode WHEEL_SPEEDS", timed_us(lambda: decode(db, wheel.arbitration_id, wheel.data), n))
     bad = bytes((data[0] ^ 0xFF,)) + data[1:]
     report("decode RADAR_LEAD bad CRC", timed_us(lambda: decode(db, fid, bad), n))
 
-    report("cantools decode RADAR_LEAD",
-           timed_us(lambda: db.dbc.decode_message(fid, data, decode_choices=False), n))
+    report(
+        "cantools decode RADAR_LEAD",
+        timed_us(lambda: db.dbc.decode_message(fid, data, decode_choices=False), n),
+    )
     values = db.dbc.decode_message(fid, data, decode_choices=False)
     report("cantools encode RADAR_LEAD", timed_us(lambda: db.dbc.encode_message(fid, values), n))
 

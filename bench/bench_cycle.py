@@ -48,8 +48,11 @@ def _frames(enc: Encoder, k: int) -> list[CanFrame]:
     """A lead braking in front of us every 2000 ticks (4 s): gap shrinking, then opening."""
     phase = k % 2000
     rel_mps = -12.0 if phase < 1000 else 6.0
-    gap_m = 60.0 + rel_mps * 0.002 * (phase if phase < 1000 else phase - 1000) - (
-        0.0 if phase < 1000 else 24.0)
+    gap_m = (
+        60.0
+        + rel_mps * 0.002 * (phase if phase < 1000 else phase - 1000)
+        - (0.0 if phase < 1000 else 24.0)
+    )
     v = 20.0
     out = [
         enc.encode(RadarLead(True, max(gap_m, 1.0), rel_mps, 0.0)),
@@ -71,8 +74,13 @@ def percentile(sorted_ns: list[int], q: float) -> float:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cycles", type=int, default=50_000)
-    ap.add_argument("--fifo", type=int, default=0, metavar="PRIO",
-                    help="run under SCHED_FIFO at PRIO (needs privileges; 0: no)")
+    ap.add_argument(
+        "--fifo",
+        type=int,
+        default=0,
+        metavar="PRIO",
+        help="run under SCHED_FIFO at PRIO (needs privileges; 0: no)",
+    )
     args = ap.parse_args(argv)
     if args.fifo:
         warning = set_fifo_priority(args.fifo)
@@ -99,16 +107,20 @@ def main(argv: list[str] | None = None) -> int:
             states.add(out.state.name)
         cycle.pop_events()
     times.sort()
-    print(f"bench_cycle: {len(times)} cycles (decode + step + encode), states seen: "
-          f"{', '.join(sorted(states))}")
+    print(
+        f"bench_cycle: {len(times)} cycles (decode + step + encode), states seen: "
+        f"{', '.join(sorted(states))}"
+    )
     _print(times, "(target p99.9 <= 200 us)")
     print("  of which aebd.core.step alone:")
     step_times.sort()
     _print(step_times, "")
     step_times.clear()
     poll = _lockstep_poll_times(db, script)
-    print("bench_cycle: the daemon's share of an in-process lockstep tick: "
-          "BusClockServer.poll on a python-can virtual bus (recv + cycle + send)")
+    print(
+        "bench_cycle: the daemon's share of an in-process lockstep tick: "
+        "BusClockServer.poll on a python-can virtual bus (recv + cycle + send)"
+    )
     _print(poll, "(aim ~50 us)")
     return 0
 
@@ -132,9 +144,11 @@ def _time_core_step() -> list[int]:
 
 
 def _print(times: list[int], target: str) -> None:
-    print(f"  p50 {percentile(times, 0.5):7.1f} us   p99 {percentile(times, 0.99):7.1f} us   "
-          f"p99.9 {percentile(times, 0.999):7.1f} us   max {times[-1] / 1000:7.1f} us   "
-          f"mean {statistics.fmean(times) / 1000:6.1f} us   {target}")
+    print(
+        f"  p50 {percentile(times, 0.5):7.1f} us   p99 {percentile(times, 0.99):7.1f} us   "
+        f"p99.9 {percentile(times, 0.999):7.1f} us   max {times[-1] / 1000:7.1f} us   "
+        f"mean {statistics.fmean(times) / 1000:6.1f} us   {target}"
+    )
 
 
 def _lockstep_poll_times(db: AebDatabase, script: list[list[CanFrame]]) -> list[int]:
@@ -148,8 +162,9 @@ def _lockstep_poll_times(db: AebDatabase, script: list[list[CanFrame]]) -> list[
     gc.collect()
     for k, frames in enumerate(script):
         for f in [*frames, enc.encode(SimClock(k, 2000))]:
-            sim.send(can.Message(arbitration_id=f.arbitration_id, data=f.data,
-                                 is_extended_id=False))
+            sim.send(
+                can.Message(arbitration_id=f.arbitration_id, data=f.data, is_extended_id=False)
+            )
         t0 = clock()
         server.poll(0.0)
         times.append(clock() - t0)

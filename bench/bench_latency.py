@@ -60,10 +60,20 @@ def pct(sorted_vals: list[float], q: float) -> float:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=20.0)
-    ap.add_argument("--daemon-fifo", type=int, default=0, metavar="PRIO",
-                    help="[runtime] realtime_priority for the daemon (0: none)")
-    ap.add_argument("--fifo", type=int, default=0, metavar="PRIO",
-                    help="SCHED_FIFO priority for this (sensor) process (0: none)")
+    ap.add_argument(
+        "--daemon-fifo",
+        type=int,
+        default=0,
+        metavar="PRIO",
+        help="[runtime] realtime_priority for the daemon (0: none)",
+    )
+    ap.add_argument(
+        "--fifo",
+        type=int,
+        default=0,
+        metavar="PRIO",
+        help="SCHED_FIFO priority for this (sensor) process (0: none)",
+    )
     args = ap.parse_args(argv)
     if args.fifo:
         print(set_fifo_priority(args.fifo) or f"sensor process SCHED_FIFO {args.fifo}")
@@ -72,19 +82,33 @@ def main(argv: list[str] | None = None) -> int:
     group = f"239.{random.randint(100, 250)}.{random.randint(0, 255)}.{random.randint(1, 254)}"
     port = random.randint(40000, 60000)
     with tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False) as cfg:
-        cfg.write(f"[runtime]\nstatus_period_cycles = 1\nrealtime_priority = "
-                  f"{args.daemon_fifo}\ngc_freeze = true\n")
+        cfg.write(
+            f"[runtime]\nstatus_period_cycles = 1\nrealtime_priority = "
+            f"{args.daemon_fifo}\ngc_freeze = true\n"
+        )
     bus = can.Bus(interface="udp_multicast", channel=group, port=port, hop_limit=0)
     proc = subprocess.Popen(
-        [sys.executable, "-m", "aebd", "run", "--config", cfg.name, "--interface",
-         "udp_multicast", "--channel", group, "--bus-arg", f"port={port}"],
-        stderr=subprocess.PIPE, text=True,
+        [
+            sys.executable,
+            "-m",
+            "aebd",
+            "run",
+            "--config",
+            cfg.name,
+            "--interface",
+            "udp_multicast",
+            "--channel",
+            group,
+            "--bus-arg",
+            f"port={port}",
+        ],
+        stderr=subprocess.PIPE,
+        text=True,
     )
 
     def send(msg: Message) -> None:
         f = enc.encode(msg)
-        bus.send(can.Message(arbitration_id=f.arbitration_id, data=f.data,
-                             is_extended_id=False))
+        bus.send(can.Message(arbitration_id=f.arbitration_id, data=f.data, is_extended_id=False))
 
     clock = time.monotonic_ns
     gaps = (20.0, 40.0)
@@ -149,11 +173,15 @@ def main(argv: list[str] | None = None) -> int:
         print("bench_latency: no probe answered; daemon said:\n" + err)
         return 1
     lat = sorted(latencies_ms)
-    print(f"bench_latency: {len(lat)} probes over udp_multicast ({lost} unanswered), "
-          f"daemon SCHED_FIFO {args.daemon_fifo or 'off'}")
-    print(f"  RADAR_LEAD -> AEB_BRAKE_CMD  p50 {pct(lat, 0.5):.3f} ms  p99 {pct(lat, 0.99):.3f} "
-          f"ms  max {lat[-1]:.3f} ms  mean {statistics.fmean(lat):.3f} ms  "
-          f"(target p99 <= 2.5 ms)")
+    print(
+        f"bench_latency: {len(lat)} probes over udp_multicast ({lost} unanswered), "
+        f"daemon SCHED_FIFO {args.daemon_fifo or 'off'}"
+    )
+    print(
+        f"  RADAR_LEAD -> AEB_BRAKE_CMD  p50 {pct(lat, 0.5):.3f} ms  p99 {pct(lat, 0.99):.3f} "
+        f"ms  max {lat[-1]:.3f} ms  mean {statistics.fmean(lat):.3f} ms  "
+        f"(target p99 <= 2.5 ms)"
+    )
     return 0
 
 

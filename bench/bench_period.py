@@ -55,8 +55,13 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("--spin-margin-us", type=int, default=200)
-    ap.add_argument("--fifo", type=int, default=0, metavar="PRIO",
-                    help="SCHED_FIFO priority (needs privileges; 0: normal scheduling)")
+    ap.add_argument(
+        "--fifo",
+        type=int,
+        default=0,
+        metavar="PRIO",
+        help="SCHED_FIFO priority (needs privileges; 0: normal scheduling)",
+    )
     ap.add_argument("--gc-freeze", action="store_true", help="as [runtime] gc_freeze")
     ap.add_argument("--no-traffic", action="store_true", help="no sensor frames")
     args = ap.parse_args(argv)
@@ -75,8 +80,7 @@ def main(argv: list[str] | None = None) -> int:
 
     def send(msg: object) -> None:
         f = enc.encode(msg)  # type: ignore[arg-type]
-        peer.send(can.Message(arbitration_id=f.arbitration_id, data=f.data,
-                              is_extended_id=False))
+        peer.send(can.Message(arbitration_id=f.arbitration_id, data=f.data, is_extended_id=False))
 
     def on_cycle(cycles: int, overruns: int) -> None:
         if cycles >= n_cycles:
@@ -93,8 +97,9 @@ def main(argv: list[str] | None = None) -> int:
         if cycles % 10 == 0:
             send(DriverInput(False, True))
 
-    loop = MonotonicLoop(cycle, bus, spin_margin_ns=args.spin_margin_us * 1000,
-                         on_cycle=on_cycle, trace=trace)
+    loop = MonotonicLoop(
+        cycle, bus, spin_margin_ns=args.spin_margin_us * 1000, on_cycle=on_cycle, trace=trace
+    )
     if args.fifo:
         print(set_fifo_priority(args.fifo) or f"SCHED_FIFO priority {args.fifo}")
     if args.gc_freeze:
@@ -120,14 +125,20 @@ def main(argv: list[str] | None = None) -> int:
     period = loop.period_ns
     errors = sorted(abs((b - a) - period) for a, b in itertools.pairwise(starts))
     late = sorted(trace)
-    print(f"bench_period: {loop.cycles} cycles in {wall:.1f} s at {1e9 / period:.0f} Hz, "
-          f"spin margin {args.spin_margin_us} us, "
-          f"{'no traffic' if args.no_traffic else 'with sensor traffic'}, "
-          f"pid {os.getpid()}")
-    print(f"  period error  p50 {pct(errors, 0.5):7.1f} us  p99 {pct(errors, 0.99):7.1f} us  "
-          f"max {errors[-1] / 1000:8.1f} us")
-    print(f"  start lateness p50 {pct(late, 0.5):6.1f} us  p99 {pct(late, 0.99):7.1f} us  "
-          f"max {late[-1] / 1000:8.1f} us")
+    print(
+        f"bench_period: {loop.cycles} cycles in {wall:.1f} s at {1e9 / period:.0f} Hz, "
+        f"spin margin {args.spin_margin_us} us, "
+        f"{'no traffic' if args.no_traffic else 'with sensor traffic'}, "
+        f"pid {os.getpid()}"
+    )
+    print(
+        f"  period error  p50 {pct(errors, 0.5):7.1f} us  p99 {pct(errors, 0.99):7.1f} us  "
+        f"max {errors[-1] / 1000:8.1f} us"
+    )
+    print(
+        f"  start lateness p50 {pct(late, 0.5):6.1f} us  p99 {pct(late, 0.99):7.1f} us  "
+        f"max {late[-1] / 1000:8.1f} us"
+    )
     print(f"  missed deadlines (overruns): {loop.overruns}   (target 0 over 60 s)")
     print(f"  CPU used: {100.0 * cpu / wall:.0f} % of one core")
     return 0

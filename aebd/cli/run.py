@@ -19,19 +19,37 @@ def add_subparser(subparsers: Any) -> None:
         "configuration file's [bus] section. Exit 0 on SIGTERM/SIGINT, 1 if the bus "
         "cannot be opened, 2 on a configuration or usage error.",
     )
-    p.add_argument("--config", type=Path, metavar="FILE",
-                   help="TOML configuration (default: built-in defaults)")
+    p.add_argument(
+        "--config",
+        type=Path,
+        metavar="FILE",
+        help="TOML configuration (default: built-in defaults)",
+    )
     p.add_argument("--dbc", type=Path, metavar="FILE", help="DBC file (default: dbc/aeb.dbc)")
-    p.add_argument("--interface", metavar="NAME",
-                   help="python-can interface: socketcan, virtual, udp_multicast, ...")
+    p.add_argument(
+        "--interface",
+        metavar="NAME",
+        help="python-can interface: socketcan, virtual, udp_multicast, ...",
+    )
     p.add_argument("--channel", metavar="NAME", help="channel of the interface, e.g. vcan0")
-    p.add_argument("--bus-arg", action="append", default=[], metavar="KEY=VALUE",
-                   help="keyword for can.Bus (int, float, bool where it looks like one); "
-                   "repeatable")
-    p.add_argument("--clock", choices=("monotonic", "bus"),
-                   help="monotonic: 500 Hz real time; bus: one cycle per SIM_CLOCK (lockstep)")
-    p.add_argument("--log", type=Path, metavar="FILE",
-                   help="record every received and sent frame (.log candump, .asc, .blf)")
+    p.add_argument(
+        "--bus-arg",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="keyword for can.Bus (int, float, bool where it looks like one); repeatable",
+    )
+    p.add_argument(
+        "--clock",
+        choices=("monotonic", "bus"),
+        help="monotonic: 500 Hz real time; bus: one cycle per SIM_CLOCK (lockstep)",
+    )
+    p.add_argument(
+        "--log",
+        type=Path,
+        metavar="FILE",
+        help="record every received and sent frame (.log candump, .asc, .blf)",
+    )
     p.set_defaults(func=_run)
 
 

@@ -140,9 +140,7 @@ def _message_table(dbc: Any, cls: type[Message], problems: list[str]) -> Message
         _check_e2e_signal(name, signals.get("CRC"), "CRC", 0, 8, problems)
         _check_e2e_signal(name, signals.get("COUNTER"), "COUNTER", 8, 4, problems)
     else:
-        problems.extend(
-            f"{name} must not have {n}" for n in ("CRC", "COUNTER") if n in signals
-        )
+        problems.extend(f"{name} must not have {n}" for n in ("CRC", "COUNTER") if n in signals)
     sig_tables = []
     for f in fields(cls):  # dataclass field order: the decoder builds cls(*values)
         field_name, signal_name = f.name, cls.SIGNALS[f.name]
@@ -164,8 +162,16 @@ def _message_table(dbc: Any, cls: type[Message], problems: list[str]) -> Message
         crc_prefix=id_prefix(msg.frame_id),
         signals=tuple(sig_tables),
         unpack=tuple(
-            (t.shift, t.mask, t.cap_max + 1 if t.signed else 0, t.raw_min, t.raw_max,
-             t.scale, t.offset, _KIND_CODES[t.kind])
+            (
+                t.shift,
+                t.mask,
+                t.cap_max + 1 if t.signed else 0,
+                t.raw_min,
+                t.raw_max,
+                t.scale,
+                t.offset,
+                _KIND_CODES[t.kind],
+            )
             for t in sig_tables
         ),
     )

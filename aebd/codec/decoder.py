@@ -76,7 +76,9 @@ def decode_table(table: MessageTable, data: bytes) -> DecodeResult:
         crc = crc8_sae_j1850(table.crc_prefix + data[1:])
         if crc != data[0]:
             return DecodeResult(
-                DecodeStatus.BAD_CRC, None, None,
+                DecodeStatus.BAD_CRC,
+                None,
+                None,
                 f"{table.name}: CRC {data[0]:#04x}, expected {crc:#04x}",
             )
         counter = data[1] & 0x0F
@@ -109,7 +111,9 @@ def _out_of_range(table: MessageTable, word: int, counter: int | None) -> Decode
             raw -= s.mask + 1
         if not s.raw_min <= raw <= s.raw_max:
             return DecodeResult(
-                DecodeStatus.OUT_OF_RANGE, None, counter,
+                DecodeStatus.OUT_OF_RANGE,
+                None,
+                counter,
                 f"{table.name}.{s.signal}: {raw * s.scale + s.offset:g} outside "
                 f"{s.raw_min * s.scale + s.offset:g}..{s.raw_max * s.scale + s.offset:g}",
             )

@@ -146,8 +146,10 @@ class RxMonitor:
         own_tx_ids: Iterable[int] = _DEFAULT_OWN_TX,
         impersonation_hold_s: float = 1.0,
     ) -> None:
-        for name, value in (("radar_period_s", radar_period_s),
-                            ("impersonation_hold_s", impersonation_hold_s)):
+        for name, value in (
+            ("radar_period_s", radar_period_s),
+            ("impersonation_hold_s", impersonation_hold_s),
+        ):
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise CodecError(f"{name} = {value!r}: must be a finite number > 0")
         self._db = db
@@ -196,7 +198,9 @@ class RxMonitor:
                 track.counter_errors += 1
                 track.error()
                 return DecodeResult(
-                    DecodeStatus.COUNTER_ERROR, None, res.counter,
+                    DecodeStatus.COUNTER_ERROR,
+                    None,
+                    res.counter,
                     f"{table.name}: COUNTER {res.counter} after {ref}",
                 )
             if track.error_count:
@@ -206,7 +210,9 @@ class RxMonitor:
             if not track.valid:
                 track.rejected_while_invalid += 1
                 return DecodeResult(
-                    DecodeStatus.MESSAGE_INVALID, None, res.counter,
+                    DecodeStatus.MESSAGE_INVALID,
+                    None,
+                    res.counter,
                     f"{table.name}: invalid, error count {track.error_count}",
                 )
             track.frames_ok += 1
@@ -231,7 +237,9 @@ class RxMonitor:
             self._impersonation_frames += 1
             self._last_impersonation_s = now_s
             return DecodeResult(
-                DecodeStatus.IMPERSONATION, None, None,
+                DecodeStatus.IMPERSONATION,
+                None,
+                None,
                 f"frame with our own id {arbitration_id:#x} that we did not send",
             )
         res = decode(self._db, arbitration_id, data)

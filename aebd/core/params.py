@@ -78,15 +78,34 @@ class VehicleParams:
                 "cg_height_m",
             ),
         )
-        _require(s, "drag_coefficient", self.drag_coefficient, self.drag_coefficient >= 0.0,
-                 "must be >= 0")
-        _require(s, "cg_to_front_axle_m", self.cg_to_front_axle_m,
-                 0.0 < self.cg_to_front_axle_m < self.wheelbase_m,
-                 "must lie strictly between the axles (0 < a < wheelbase_m)")
-        _require(s, "rolling_resistance_coeff", self.rolling_resistance_coeff,
-                 0.0 <= self.rolling_resistance_coeff < 0.1, "must be in [0, 0.1)")
-        _require(s, "rolling_resistance_speed_coeff_spm", self.rolling_resistance_speed_coeff_spm,
-                 self.rolling_resistance_speed_coeff_spm >= 0.0, "must be >= 0")
+        _require(
+            s,
+            "drag_coefficient",
+            self.drag_coefficient,
+            self.drag_coefficient >= 0.0,
+            "must be >= 0",
+        )
+        _require(
+            s,
+            "cg_to_front_axle_m",
+            self.cg_to_front_axle_m,
+            0.0 < self.cg_to_front_axle_m < self.wheelbase_m,
+            "must lie strictly between the axles (0 < a < wheelbase_m)",
+        )
+        _require(
+            s,
+            "rolling_resistance_coeff",
+            self.rolling_resistance_coeff,
+            0.0 <= self.rolling_resistance_coeff < 0.1,
+            "must be in [0, 0.1)",
+        )
+        _require(
+            s,
+            "rolling_resistance_speed_coeff_spm",
+            self.rolling_resistance_speed_coeff_spm,
+            self.rolling_resistance_speed_coeff_spm >= 0.0,
+            "must be >= 0",
+        )
 
 
 @dataclass(frozen=True, slots=True)
@@ -161,35 +180,81 @@ class AlgorithmParams:
                 "ttc_max_s",
             ),
         )
-        _require(s, "ttc_emerg_s", self.ttc_emerg_s, self.ttc_emerg_s < self.ttc_brake_s,
-                 "must be < ttc_brake_s")
-        _require(s, "ttc_fcw_s", self.ttc_fcw_s, self.ttc_fcw_s > self.ttc_brake_s,
-                 "must be > ttc_brake_s (the warning comes before any braking)")
+        _require(
+            s,
+            "ttc_emerg_s",
+            self.ttc_emerg_s,
+            self.ttc_emerg_s < self.ttc_brake_s,
+            "must be < ttc_brake_s",
+        )
+        _require(
+            s,
+            "ttc_fcw_s",
+            self.ttc_fcw_s,
+            self.ttc_fcw_s > self.ttc_brake_s,
+            "must be > ttc_brake_s (the warning comes before any braking)",
+        )
         _require(s, "fcw_min_on_s", self.fcw_min_on_s, self.fcw_min_on_s >= 0.0, "must be >= 0")
-        _require(s, "hydraulic_time_constant_s", self.hydraulic_time_constant_s,
-                 self.hydraulic_time_constant_s >= 0.0, "must be >= 0")
-        _require(s, "recovery_time_s", self.recovery_time_s,
-                 self.recovery_time_s >= 2.0 * self.control_period_s,
-                 "must be at least two control periods")
-        _require(s, "release_time_s", self.release_time_s,
-                 self.release_time_s >= 2.0 * self.control_period_s,
-                 "must be at least two control periods")
-        _require(s, "full_brake_pressure_mpa", self.full_brake_pressure_mpa,
-                 self.full_brake_pressure_mpa <= self.max_pressure_mpa,
-                 "must be <= max_pressure_mpa")
-        _require(s, "max_pressure_mpa", self.max_pressure_mpa, self.max_pressure_mpa <= 25.0,
-                 "must be <= 25 (the AEB_BRAKE_CMD range)")
-        _require(s, "lead_accel_min_mps2", self.lead_accel_min_mps2,
-                 self.lead_accel_min_mps2 < 0.0 < self.lead_accel_max_mps2,
-                 "must be < 0 < lead_accel_max_mps2")
-        _require(s, "accel_pedal_override_pct", self.accel_pedal_override_pct,
-                 0.0 < self.accel_pedal_override_pct <= 100.0, "must be in (0, 100]")
-        _require(s, "ego_solver_steps", self.ego_solver_steps,
-                 isinstance(self.ego_solver_steps, int) and 4 <= self.ego_solver_steps <= 10000,
-                 "must be an integer in [4, 10000]")
+        _require(
+            s,
+            "hydraulic_time_constant_s",
+            self.hydraulic_time_constant_s,
+            self.hydraulic_time_constant_s >= 0.0,
+            "must be >= 0",
+        )
+        _require(
+            s,
+            "recovery_time_s",
+            self.recovery_time_s,
+            self.recovery_time_s >= 2.0 * self.control_period_s,
+            "must be at least two control periods",
+        )
+        _require(
+            s,
+            "release_time_s",
+            self.release_time_s,
+            self.release_time_s >= 2.0 * self.control_period_s,
+            "must be at least two control periods",
+        )
+        _require(
+            s,
+            "full_brake_pressure_mpa",
+            self.full_brake_pressure_mpa,
+            self.full_brake_pressure_mpa <= self.max_pressure_mpa,
+            "must be <= max_pressure_mpa",
+        )
+        _require(
+            s,
+            "max_pressure_mpa",
+            self.max_pressure_mpa,
+            self.max_pressure_mpa <= 25.0,
+            "must be <= 25 (the AEB_BRAKE_CMD range)",
+        )
+        _require(
+            s,
+            "lead_accel_min_mps2",
+            self.lead_accel_min_mps2,
+            self.lead_accel_min_mps2 < 0.0 < self.lead_accel_max_mps2,
+            "must be < 0 < lead_accel_max_mps2",
+        )
+        _require(
+            s,
+            "accel_pedal_override_pct",
+            self.accel_pedal_override_pct,
+            0.0 < self.accel_pedal_override_pct <= 100.0,
+            "must be in (0, 100]",
+        )
+        _require(
+            s,
+            "ego_solver_steps",
+            self.ego_solver_steps,
+            isinstance(self.ego_solver_steps, int) and 4 <= self.ego_solver_steps <= 10000,
+            "must be an integer in [4, 10000]",
+        )
         if self.pressure_profile not in ("cubic", "step"):
-            raise ParameterError(f"{s}.pressure_profile", self.pressure_profile,
-                                 "must be 'cubic' or 'step'")
+            raise ParameterError(
+                f"{s}.pressure_profile", self.pressure_profile, "must be 'cubic' or 'step'"
+            )
 
 
 @dataclass(frozen=True, slots=True)

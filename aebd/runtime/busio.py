@@ -71,8 +71,9 @@ class BusIO:
         self.bus_errors += 1
         if not self.down:
             self.down = True
-            log.error("bus error while %s: %s; inputs will go stale, retrying", what,
-                      _one_line(err))
+            log.error(
+                "bus error while %s: %s; inputs will go stale, retrying", what, _one_line(err)
+            )
 
     def _recovered(self) -> None:
         self.down = False
@@ -117,8 +118,12 @@ class BusIO:
         bus = self._bus
         echo = self._echo
         for frame in frames:
-            msg = can.Message(arbitration_id=frame.arbitration_id, data=frame.data,
-                              is_extended_id=False, check=False)
+            msg = can.Message(
+                arbitration_id=frame.arbitration_id,
+                data=frame.data,
+                is_extended_id=False,
+                check=False,
+            )
             echo.sent(frame.arbitration_id, frame.data)
             try:
                 bus.send(msg, timeout=SEND_TIMEOUT_S)

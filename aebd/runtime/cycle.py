@@ -41,9 +41,7 @@ TTC_STAR_MAX_S = 25.5
 _IMPLAUSIBLE = int(FaultFlags.IMPLAUSIBLE)
 _INFO, _WARNING = 20, 30  # logging.INFO, logging.WARNING (no logging import in the glue)
 _STALE_BITS = 0x1F
-_FLAG_NAMES = {
-    int(f): (f.name or "").lower() for f in FaultFlags if f is not FaultFlags.NONE
-}
+_FLAG_NAMES = {int(f): (f.name or "").lower() for f in FaultFlags if f is not FaultFlags.NONE}
 
 
 def fault_names(flags: int) -> str:
@@ -101,9 +99,11 @@ class FaultChange:
         return _WARNING if self.flags & ~self.previous else _INFO
 
     def line(self) -> str:
-        text = (f"faults {self.previous:#04x} -> {self.flags:#04x} at t={self.now_s:.6f} s: "
-                f"set {fault_names(self.flags & ~self.previous)}, "
-                f"cleared {fault_names(self.previous & ~self.flags)}")
+        text = (
+            f"faults {self.previous:#04x} -> {self.flags:#04x} at t={self.now_s:.6f} s: "
+            f"set {fault_names(self.flags & ~self.previous)}, "
+            f"cleared {fault_names(self.previous & ~self.flags)}"
+        )
         return f"{text} {self.detail}" if self.detail else text
 
 
@@ -191,8 +191,7 @@ class ControlCycle:
             ego_accel_mps2=ego.accel_mps2,
             brake_pressure_mpa=ego.brake_pressure_mpa,
             road_grade_pct=ego.road_grade_pct,
-            wheel_speeds_radps=(wheels.fl_radps, wheels.fr_radps, wheels.rl_radps,
-                                wheels.rr_radps),
+            wheel_speeds_radps=(wheels.fl_radps, wheels.fr_radps, wheels.rl_radps, wheels.rr_radps),
             drive_torque_nm=pt.drive_torque_nm,
             accel_pedal_pct=pt.accel_pedal_pct,
             brake_pedal=driver.brake_pedal,
@@ -214,8 +213,15 @@ class ControlCycle:
         except Exception as err:
             self._core_errors += 1
             state = self._state
-            out = Outputs(0.0, False, AebMode.NONE, AebState.FAULT, math.inf, False,
-                          f"fault:core_error:{type(err).__name__}")
+            out = Outputs(
+                0.0,
+                False,
+                AebMode.NONE,
+                AebState.FAULT,
+                math.inf,
+                False,
+                f"fault:core_error:{type(err).__name__}",
+            )
         self._state = state
         prev = self.last_outputs
         detail = ""
@@ -224,10 +230,17 @@ class ControlCycle:
         if prev is not None and flags != self.fault_flags:
             self._events.append(FaultChange(now_s, self.fault_flags, flags, detail))
         if prev is None or prev.state is not out.state:
-            self._events.append(StateChange(
-                now_s, prev.state if prev is not None else None, out.state, out.ttc_star_s,
-                out.reason, flags, detail,
-            ))
+            self._events.append(
+                StateChange(
+                    now_s,
+                    prev.state if prev is not None else None,
+                    out.state,
+                    out.ttc_star_s,
+                    out.reason,
+                    flags,
+                    detail,
+                )
+            )
         self.last_outputs = out
         self.last_inputs = inputs
         self.fault_flags = flags
@@ -238,22 +251,30 @@ class ControlCycle:
         if not math.isfinite(pressure_mpa):  # never from a healthy core; never encode it
             self._core_errors += 1
             pressure_mpa, active, mode = 0.0, False, int(AebMode.NONE)
-        frames = [self._encoder.encode(AebBrakeCmd(
-            pressure_req_mpa=pressure_mpa, brake_req_active=active, mode=mode,
-        ))]
+        frames = [
+            self._encoder.encode(
+                AebBrakeCmd(
+                    pressure_req_mpa=pressure_mpa,
+                    brake_req_active=active,
+                    mode=mode,
+                )
+            )
+        ]
         if send_status:
             frames.append(self._status(out, flags))
         self._tx += len(frames)
         return frames
 
     def _status(self, out: Outputs, flags: int) -> CanFrame:
-        return self._encoder.encode(AebStatus(
-            state=int(out.state),
-            ttc_star_s=ttc_for_status(out.ttc_star_s),
-            fcw=out.fcw,
-            fault_flags=flags & 0xFF,
-            cycle_overruns=self.overruns % 256,
-        ))
+        return self._encoder.encode(
+            AebStatus(
+                state=int(out.state),
+                ttc_star_s=ttc_for_status(out.ttc_star_s),
+                fcw=out.fcw,
+                fault_flags=flags & 0xFF,
+                cycle_overruns=self.overruns % 256,
+            )
+        )
 
     def shutdown_frames(self) -> list[CanFrame]:
         """The last words: a zero command (BRAKE_REQ_ACTIVE 0, mode NONE) and a status."""
@@ -283,8 +304,14 @@ class ControlCycle:
         return events
 
     def counters(self) -> CycleCounters:
-        return CycleCounters(self._cycles, self._frames_in, self._frames_ok, self._tx,
-                             self.overruns, self._core_errors)
+        return CycleCounters(
+            self._cycles,
+            self._frames_in,
+            self._frames_ok,
+            self._tx,
+            self.overruns,
+            self._core_errors,
+        )
 
     def reconfigure(self, config: AebdConfig) -> list[str]:
         """Adopt a reloaded configuration between cycles; return what needs a restart.

@@ -128,8 +128,9 @@ def run_daemon(opts: RunOptions, stop: StopFlag | None = None) -> int:
     bus_cfg = config.bus
     if not bus_cfg.interface or not bus_cfg.channel:
         what = "interface" if not bus_cfg.interface else "channel"
-        log.error("no CAN %s given: use --%s or set [bus] %s in the configuration", what,
-                  what, what)
+        log.error(
+            "no CAN %s given: use --%s or set [bus] %s in the configuration", what, what, what
+        )
         return EXIT_USAGE
     recorder: Any = None
     if opts.log_path is not None:
@@ -156,9 +157,14 @@ def run_daemon(opts: RunOptions, stop: StopFlag | None = None) -> int:
     rt = config.runtime
     for warning in setup_realtime(rt.realtime_priority, rt.mlock, rt.gc_freeze):
         log.warning("%s", warning)
-    log.info("aebd started: %s channel %s, clock %s, dbc %s%s", bus_cfg.interface,
-             bus_cfg.channel, bus_cfg.clock, db.path,
-             f", recording to {opts.log_path}" if opts.log_path else "")
+    log.info(
+        "aebd started: %s channel %s, clock %s, dbc %s%s",
+        bus_cfg.interface,
+        bus_cfg.channel,
+        bus_cfg.clock,
+        db.path,
+        f", recording to {opts.log_path}" if opts.log_path else "",
+    )
     notifier.ready(f"running on {bus_cfg.interface}:{bus_cfg.channel} ({bus_cfg.clock} clock)")
     try:
         if bus_cfg.clock == "bus":
@@ -176,14 +182,24 @@ def run_daemon(opts: RunOptions, stop: StopFlag | None = None) -> int:
                 log.error("recorder: %s", recorder.error)
         bus.shutdown()
         notifier.close()
-    log.info("aebd stopped: %d cycles, %d overruns, %d frames in, last command zero",
-             counters.cycles, counters.overruns, counters.frames_in)
+    log.info(
+        "aebd stopped: %d cycles, %d overruns, %d frames in, last command zero",
+        counters.cycles,
+        counters.overruns,
+        counters.frames_in,
+    )
     return EXIT_OK
 
 
-def _serve_bus_clock(cycle: ControlCycle, bus: Any, echo: EchoFilter, recorder: Any,
-                     stop: StopFlag, reloader: _Reloader,
-                     watchdog: WatchdogPolicy | None) -> None:
+def _serve_bus_clock(
+    cycle: ControlCycle,
+    bus: Any,
+    echo: EchoFilter,
+    recorder: Any,
+    stop: StopFlag,
+    reloader: _Reloader,
+    watchdog: WatchdogPolicy | None,
+) -> None:
     server = BusClockServer(cycle, bus, echo=echo, recorder=recorder)
 
     def between() -> None:
@@ -195,13 +211,23 @@ def _serve_bus_clock(cycle: ControlCycle, bus: Any, echo: EchoFilter, recorder: 
         server.serve(stop, between)
     finally:
         server.shutdown()
-    log.info("bus clock: %d ticks served, %d repeats answered", server.ticks_served,
-             server.repeats_answered)
+    log.info(
+        "bus clock: %d ticks served, %d repeats answered",
+        server.ticks_served,
+        server.repeats_answered,
+    )
 
 
-def _serve_monotonic(cycle: ControlCycle, bus: Any, echo: EchoFilter, recorder: Any,
-                     stop: StopFlag, reloader: _Reloader, watchdog: WatchdogPolicy | None,
-                     notifier: Notifier) -> None:
+def _serve_monotonic(
+    cycle: ControlCycle,
+    bus: Any,
+    echo: EchoFilter,
+    recorder: Any,
+    stop: StopFlag,
+    reloader: _Reloader,
+    watchdog: WatchdogPolicy | None,
+    notifier: Notifier,
+) -> None:
     last_status = [""]
     collect_every = GC_COLLECT_PERIOD_CYCLES if cycle.config.runtime.gc_freeze else 0
 
@@ -213,8 +239,10 @@ def _serve_monotonic(cycle: ControlCycle, bus: Any, echo: EchoFilter, recorder: 
             watchdog.update(time.monotonic_ns(), cycles, overruns)
         if notifier.enabled and cycles % 500 == 0:
             out = cycle.last_outputs
-            text = (f"state {out.state.name if out else '?'}, faults "
-                    f"{fault_names(cycle.fault_flags)}, overruns {overruns}")
+            text = (
+                f"state {out.state.name if out else '?'}, faults "
+                f"{fault_names(cycle.fault_flags)}, overruns {overruns}"
+            )
             if text != last_status[0]:
                 last_status[0] = text
                 notifier.status(text)

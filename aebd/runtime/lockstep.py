@@ -94,13 +94,19 @@ class BusClockServer:
     def _on_clock(self, data: bytes) -> bool:
         res = decode(self._db, SIM_CLOCK_ID, data)
         clock = res.message
-        if res.status is not DecodeStatus.OK or not isinstance(clock, SimClock) or (
-            clock.period_us <= 0
+        if (
+            res.status is not DecodeStatus.OK
+            or not isinstance(clock, SimClock)
+            or (clock.period_us <= 0)
         ):
             self.bad_clock_frames += 1
             if self.bad_clock_frames == 1 or self.bad_clock_frames % 1000 == 0:
-                log.warning("ignoring bad SIM_CLOCK frame %s (%s); %d so far", data.hex(),
-                            res.detail or "period 0", self.bad_clock_frames)
+                log.warning(
+                    "ignoring bad SIM_CLOCK frame %s (%s); %d so far",
+                    data.hex(),
+                    res.detail or "period 0",
+                    self.bad_clock_frames,
+                )
             return False
         k = clock.tick
         last = self.last_tick
@@ -111,8 +117,11 @@ class BusClockServer:
             return True
         if last is not None and k < last:
             self.restarts += 1
-            log.warning("SIM_CLOCK went back from tick %d to %d: simulation restarted, "
-                        "controller reset", last, k)
+            log.warning(
+                "SIM_CLOCK went back from tick %d to %d: simulation restarted, controller reset",
+                last,
+                k,
+            )
             self.cycle.reset()
         now_s = (k * clock.period_us) / 1_000_000
         self.serve_tick(k, now_s)

@@ -13,17 +13,23 @@ import sys
 from collections.abc import Mapping
 from typing import TextIO
 
-_LEVELS = {"debug": logging.DEBUG, "info": logging.INFO, "warning": logging.WARNING,
-           "error": logging.ERROR}
+_LEVELS = {
+    "debug": logging.DEBUG,
+    "info": logging.INFO,
+    "warning": logging.WARNING,
+    "error": logging.ERROR,
+}
 
 
-def setup_logging(level: str = "info", environ: Mapping[str, str] | None = None,
-                  stream: TextIO | None = None) -> logging.Logger:
+def setup_logging(
+    level: str = "info", environ: Mapping[str, str] | None = None, stream: TextIO | None = None
+) -> logging.Logger:
     """Configure the ``aebd`` logger (idempotent) and quieten python-can's own warnings."""
     env = os.environ if environ is None else environ
     under_journal = bool(env.get("JOURNAL_STREAM"))
-    fmt = "%(levelname)s %(message)s" if under_journal else (
-        "%(asctime)s %(levelname)s %(message)s")
+    fmt = (
+        "%(levelname)s %(message)s" if under_journal else ("%(asctime)s %(levelname)s %(message)s")
+    )
     logger = logging.getLogger("aebd")
     for handler in list(logger.handlers):
         logger.removeHandler(handler)

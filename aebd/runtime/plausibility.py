@@ -48,7 +48,8 @@ class PlausibilityParams:
                 raise ParameterError(f"plausibility.{f.name}", value, "must be finite and >= 0")
         if not 1 <= self.debounce_cycles <= 50:
             raise ParameterError(
-                "plausibility.debounce_cycles", self.debounce_cycles,
+                "plausibility.debounce_cycles",
+                self.debounce_cycles,
                 "must be in [1, 50] (50 cycles = 100 ms at 2 ms)",
             )
 

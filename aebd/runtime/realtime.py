@@ -133,8 +133,12 @@ class MonotonicLoop:
             self.overruns += missed
             next_deadline += missed * period
             if self.overruns == missed or self.overruns % 1000 < missed:
-                log.warning("cycle overrun: %d deadline(s) missed (%.3f ms cycle), %d total",
-                            missed, (end - start) / 1e6, self.overruns)
+                log.warning(
+                    "cycle overrun: %d deadline(s) missed (%.3f ms cycle), %d total",
+                    missed,
+                    (end - start) / 1e6,
+                    self.overruns,
+                )
         return next_deadline
 
     def run(self, stop: StopSignal) -> None:

@@ -39,8 +39,9 @@ def lock_memory() -> str | None:
     """
     soft, _hard = resource.getrlimit(resource.RLIMIT_MEMLOCK)
     if os.geteuid() != 0 and soft != resource.RLIM_INFINITY and soft < MIN_MEMLOCK_BYTES:
-        return (f"not locking memory: RLIMIT_MEMLOCK is {soft // 1024} KiB "
-                f"(set LimitMEMLOCK=infinity)")
+        return (
+            f"not locking memory: RLIMIT_MEMLOCK is {soft // 1024} KiB (set LimitMEMLOCK=infinity)"
+        )
     try:
         libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
         rc = libc.mlockall(MCL_CURRENT | MCL_FUTURE)

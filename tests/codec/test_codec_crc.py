@@ -48,9 +48,7 @@ def test_anycrc_agrees_with_references(data: bytes) -> None:
 @settings(deadline=None)  # no timing in tests: this machine is noisy
 @given(st.integers(0, 0x7FF), st.binary(min_size=8, max_size=8))
 def test_e2e_crc_covers_id_low_byte_first_then_bytes_1_to_7(frame_id: int, data: bytes) -> None:
-    expected = reference_crc8_sae_j1850(
-        bytes((frame_id & 0xFF, frame_id >> 8)) + data[1:8]
-    )
+    expected = reference_crc8_sae_j1850(bytes((frame_id & 0xFF, frame_id >> 8)) + data[1:8])
     assert e2e_crc(frame_id, data) == expected
     # byte 0 (the CRC itself) is not covered
     assert e2e_crc(frame_id, bytes((data[0] ^ 0x5A,)) + data[1:]) == expected

@@ -19,51 +19,106 @@ DBC_PATH = Path(__file__).resolve().parents[2] / "dbc" / "aeb.dbc"
 # unit None: the ICD gives none (0/1 flags, counts, bit fields).
 Signals = dict[str, tuple[str | None, float, float, float]]
 ICD: dict[str, tuple[int, str, set[str], int | None, Signals]] = {
-    "RADAR_LEAD": (0x120, "RADAR", {"AEBD"}, 2, {
-        "LEAD_VALID": (None, 0, 1, 1),
-        "LEAD_DIST": ("m", 0, 400, 0.02),
-        "LEAD_REL_VEL": ("m/s", -60, 60, 0.01),
-        "LEAD_REL_ACC": ("m/s^2", -20, 20, 0.01),
-    }),
-    "WHEEL_SPEEDS": (0x130, "ESC", {"AEBD"}, 2, {
-        f"WHEEL_SPEED_{w}": ("rad/s", 0, 250, 0.05) for w in ("FL", "FR", "RL", "RR")
-    }),
-    "EGO_MOTION": (0x140, "ESC", {"AEBD"}, 2, {
-        "EGO_SPEED": ("m/s", 0, 100, 0.01),
-        "EGO_ACCEL": ("m/s^2", -20, 20, 0.01),
-        "BRAKE_PRESSURE": ("MPa", 0, 25, 0.01),
-        "ROAD_GRADE": ("%", -30, 30, 0.1),
-    }),
-    "POWERTRAIN": (0x150, "ECM", {"AEBD"}, 10, {
-        "DRIVE_TORQUE": ("Nm", -5000, 5000, 1),
-        "ACCEL_PEDAL": ("%", 0, 100, 0.5),
-    }),
-    "DRIVER_INPUT": (0x160, "BCM", {"AEBD"}, 20, {
-        "BRAKE_PEDAL": (None, 0, 1, 1),
-        "AEB_SWITCH": (None, 0, 1, 1),
-    }),
-    "AEB_BRAKE_CMD": (0x200, "AEBD", {"ESC", "HIL_SIM"}, 2, {
-        "BRAKE_PRESSURE_REQ": ("MPa", 0, 25, 0.01),
-        "BRAKE_REQ_ACTIVE": (None, 0, 1, 1),
-        "AEB_MODE": (None, 0, 3, 1),
-    }),
-    "AEB_STATUS": (0x210, "AEBD", {"HIL_SIM"}, 20, {
-        "AEB_STATE": (None, 0, 5, 1),
-        "TTC_STAR": ("s", 0, 25.5, 0.1),
-        "FCW": (None, 0, 1, 1),
-        "FAULT_FLAGS": (None, 0, 255, 1),
-        "CYCLE_OVERRUNS": (None, 0, 255, 1),
-    }),
-    "SIM_CLOCK": (0x7F0, "HIL_SIM", {"AEBD"}, None, {
-        "SIM_TICK": (None, 0, 2**32 - 1, 1),
-        "SIM_PERIOD_US": (None, 0, 2**16 - 1, 1),  # microseconds by its name; the ICD gives no unit
-    }),
+    "RADAR_LEAD": (
+        0x120,
+        "RADAR",
+        {"AEBD"},
+        2,
+        {
+            "LEAD_VALID": (None, 0, 1, 1),
+            "LEAD_DIST": ("m", 0, 400, 0.02),
+            "LEAD_REL_VEL": ("m/s", -60, 60, 0.01),
+            "LEAD_REL_ACC": ("m/s^2", -20, 20, 0.01),
+        },
+    ),
+    "WHEEL_SPEEDS": (
+        0x130,
+        "ESC",
+        {"AEBD"},
+        2,
+        {f"WHEEL_SPEED_{w}": ("rad/s", 0, 250, 0.05) for w in ("FL", "FR", "RL", "RR")},
+    ),
+    "EGO_MOTION": (
+        0x140,
+        "ESC",
+        {"AEBD"},
+        2,
+        {
+            "EGO_SPEED": ("m/s", 0, 100, 0.01),
+            "EGO_ACCEL": ("m/s^2", -20, 20, 0.01),
+            "BRAKE_PRESSURE": ("MPa", 0, 25, 0.01),
+            "ROAD_GRADE": ("%", -30, 30, 0.1),
+        },
+    ),
+    "POWERTRAIN": (
+        0x150,
+        "ECM",
+        {"AEBD"},
+        10,
+        {
+            "DRIVE_TORQUE": ("Nm", -5000, 5000, 1),
+            "ACCEL_PEDAL": ("%", 0, 100, 0.5),
+        },
+    ),
+    "DRIVER_INPUT": (
+        0x160,
+        "BCM",
+        {"AEBD"},
+        20,
+        {
+            "BRAKE_PEDAL": (None, 0, 1, 1),
+            "AEB_SWITCH": (None, 0, 1, 1),
+        },
+    ),
+    "AEB_BRAKE_CMD": (
+        0x200,
+        "AEBD",
+        {"ESC", "HIL_SIM"},
+        2,
+        {
+            "BRAKE_PRESSURE_REQ": ("MPa", 0, 25, 0.01),
+            "BRAKE_REQ_ACTIVE": (None, 0, 1, 1),
+            "AEB_MODE": (None, 0, 3, 1),
+        },
+    ),
+    "AEB_STATUS": (
+        0x210,
+        "AEBD",
+        {"HIL_SIM"},
+        20,
+        {
+            "AEB_STATE": (None, 0, 5, 1),
+            "TTC_STAR": ("s", 0, 25.5, 0.1),
+            "FCW": (None, 0, 1, 1),
+            "FAULT_FLAGS": (None, 0, 255, 1),
+            "CYCLE_OVERRUNS": (None, 0, 255, 1),
+        },
+    ),
+    "SIM_CLOCK": (
+        0x7F0,
+        "HIL_SIM",
+        {"AEBD"},
+        None,
+        {
+            "SIM_TICK": (None, 0, 2**32 - 1, 1),
+            "SIM_PERIOD_US": (
+                None,
+                0,
+                2**16 - 1,
+                1,
+            ),  # microseconds by its name; the ICD gives no unit
+        },
+    ),
 }
 
 CHOICES = {
     "AEB_MODE": {0: "NONE", 1: "RECOVERY", 2: "RELEASE", 3: "FULL"},
     "AEB_STATE": {
-        0: "STANDBY", 1: "PARTIAL_RECOVERY", 2: "PARTIAL_RELEASE", 3: "FULL", 4: "INHIBITED",
+        0: "STANDBY",
+        1: "PARTIAL_RECOVERY",
+        2: "PARTIAL_RELEASE",
+        3: "FULL",
+        4: "INHIBITED",
         5: "FAULT",
     },
     "AEB_SWITCH": {0: "off", 1: "on"},
@@ -93,7 +148,10 @@ def test_default_path_is_the_repo_dbc() -> None:
 def test_loads_and_dumps_without_warnings() -> None:
     proc = subprocess.run(
         [sys.executable, "-W", "error", "-m", "cantools", "dump", str(DBC_PATH)],
-        capture_output=True, text=True, timeout=60, check=False,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
     )
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr == ""
@@ -129,9 +187,17 @@ def test_message_matches_icd(dbc: Any, name: str) -> None:
         assert set(by_name) == set(signals) | e2e
         crc, counter = by_name["CRC"], by_name["COUNTER"]
         assert (crc.start, crc.length, crc.byte_order, crc.is_signed) == (
-            0, 8, "little_endian", False)
+            0,
+            8,
+            "little_endian",
+            False,
+        )
         assert (counter.start, counter.length, counter.byte_order, counter.is_signed) == (
-            8, 4, "little_endian", False)
+            8,
+            4,
+            "little_endian",
+            False,
+        )
         assert (counter.minimum, counter.maximum) == (0, 14)
         assert crc.scale == counter.scale == 1 and crc.offset == counter.offset == 0
     for sig in msg.signals:
@@ -185,8 +251,10 @@ def test_fault_flags_comment_repeats_the_icd(dbc: Any) -> None:
 
 def test_cantools_encodes_and_decodes_every_message(dbc: Any) -> None:
     for msg in dbc.messages:
-        values = {s.name: (s.minimum + s.maximum) / 2 if s.scale != 1 else int(s.minimum)
-                  for s in msg.signals}
+        values = {
+            s.name: (s.minimum + s.maximum) / 2 if s.scale != 1 else int(s.minimum)
+            for s in msg.signals
+        }
         data = msg.encode(values, strict=True)
         assert len(data) == 8
         back = msg.decode(data, decode_choices=False)

@@ -35,7 +35,15 @@ def load_error(path: Path) -> str:
 def test_explicit_path_and_str_path() -> None:
     assert load_database(DBC_PATH).path == DBC_PATH
     assert load_database(str(DBC_PATH)).by_id.keys() == {
-        0x120, 0x130, 0x140, 0x150, 0x160, 0x200, 0x210, 0x7F0}
+        0x120,
+        0x130,
+        0x140,
+        0x150,
+        0x160,
+        0x200,
+        0x210,
+        0x7F0,
+    }
 
 
 def test_missing_file(tmp_path: Path) -> None:
@@ -50,15 +58,17 @@ def test_not_a_dbc(tmp_path: Path) -> None:
 
 def test_missing_signal(tmp_path: Path) -> None:
     path = variant(tmp_path, ' SG_ LEAD_REL_ACC : 48|16@1- (0.01,0) [-20|20] "m/s^2" AEBD\n', "")
-    text = path.read_text().replace('CM_ SG_ 288 LEAD_REL_ACC "Relative acceleration, lead '
-                                    'minus ego.";\n', "")
+    text = path.read_text().replace(
+        'CM_ SG_ 288 LEAD_REL_ACC "Relative acceleration, lead minus ego.";\n', ""
+    )
     path.write_text(text)
     assert "signal RADAR_LEAD.LEAD_REL_ACC missing" in load_error(path)
 
 
 def test_renamed_message(tmp_path: Path) -> None:
     assert "message POWERTRAIN missing" in load_error(
-        variant(tmp_path, "BO_ 336 POWERTRAIN:", "BO_ 336 ENGINE:"))
+        variant(tmp_path, "BO_ 336 POWERTRAIN:", "BO_ 336 ENGINE:")
+    )
 
 
 def test_wrong_id(tmp_path: Path) -> None:
@@ -69,21 +79,25 @@ def test_wrong_id(tmp_path: Path) -> None:
 
 def test_wrong_dlc(tmp_path: Path) -> None:
     assert "DLC 7" in load_error(
-        variant(tmp_path, "BO_ 352 DRIVER_INPUT: 8 BCM", "BO_ 352 DRIVER_INPUT: 7 BCM"))
+        variant(tmp_path, "BO_ 352 DRIVER_INPUT: 8 BCM", "BO_ 352 DRIVER_INPUT: 7 BCM")
+    )
 
 
 def test_big_endian_signal(tmp_path: Path) -> None:
-    assert "big-endian" in load_error(variant(
-        tmp_path, "SG_ DRIVE_TORQUE : 16|16@1-", "SG_ DRIVE_TORQUE : 23|16@0-"))
+    assert "big-endian" in load_error(
+        variant(tmp_path, "SG_ DRIVE_TORQUE : 16|16@1-", "SG_ DRIVE_TORQUE : 23|16@0-")
+    )
 
 
 def test_moved_counter(tmp_path: Path) -> None:
     path = tmp_path / "moved.dbc"
     old = ' SG_ COUNTER : 8|4@1+ (1,0) [0|14] "" AEBD\n SG_ BRAKE_PEDAL : 12|1@1+'
     assert old in TEXT
-    path.write_text(TEXT.replace(old, ' SG_ COUNTER : 9|4@1+ (1,0) [0|14] "" AEBD\n'
-                                      ' SG_ BRAKE_PEDAL : 13|1@1+').replace(
-        "SG_ AEB_SWITCH : 13|1", "SG_ AEB_SWITCH : 14|1"))
+    path.write_text(
+        TEXT.replace(
+            old, ' SG_ COUNTER : 9|4@1+ (1,0) [0|14] "" AEBD\n SG_ BRAKE_PEDAL : 13|1@1+'
+        ).replace("SG_ AEB_SWITCH : 13|1", "SG_ AEB_SWITCH : 14|1")
+    )
     assert "DRIVER_INPUT.COUNTER must be unsigned Intel bits 8..11" in load_error(path)
 
 
@@ -95,15 +109,23 @@ def test_range_too_narrow_and_resolution_too_coarse(tmp_path: Path) -> None:
 
 
 def test_crc_in_sim_clock_refused(tmp_path: Path) -> None:
-    assert "SIM_CLOCK must not have CRC" in load_error(variant(
-        tmp_path, ' SG_ SIM_PERIOD_US : 32|16@1+ (1,0) [0|65535] "" AEBD\n',
-        ' SG_ SIM_PERIOD_US : 32|16@1+ (1,0) [0|65535] "" AEBD\n'
-        ' SG_ CRC : 48|8@1+ (1,0) [0|255] "" AEBD\n'))
+    assert "SIM_CLOCK must not have CRC" in load_error(
+        variant(
+            tmp_path,
+            ' SG_ SIM_PERIOD_US : 32|16@1+ (1,0) [0|65535] "" AEBD\n',
+            ' SG_ SIM_PERIOD_US : 32|16@1+ (1,0) [0|65535] "" AEBD\n'
+            ' SG_ CRC : 48|8@1+ (1,0) [0|255] "" AEBD\n',
+        )
+    )
 
 
 def test_extra_messages_and_signals_are_allowed(tmp_path: Path) -> None:
-    path = variant(tmp_path, "BO_ 2032 SIM_CLOCK:", 'BO_ 1024 EXTRA: 8 ESC\n'
-                   ' SG_ EXTRA_SIG : 0|8@1+ (1,0) [0|255] "" AEBD\n\nBO_ 2032 SIM_CLOCK:')
+    path = variant(
+        tmp_path,
+        "BO_ 2032 SIM_CLOCK:",
+        "BO_ 1024 EXTRA: 8 ESC\n"
+        ' SG_ EXTRA_SIG : 0|8@1+ (1,0) [0|255] "" AEBD\n\nBO_ 2032 SIM_CLOCK:',
+    )
     db = load_database(path)
     assert 0x400 not in db.by_id  # not an ICD message: decode says UNKNOWN_ID
 

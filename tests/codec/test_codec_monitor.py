@@ -192,8 +192,13 @@ def test_wrong_dlc_and_out_of_range_count_like_crc_errors() -> None:
 
 @pytest.mark.parametrize(
     ("cls", "timeout_s"),
-    [(RadarLead, 0.020), (WheelSpeeds, 0.020), (EgoMotion, 0.020), (Powertrain, 0.100),
-     (DriverInput, 0.100)],
+    [
+        (RadarLead, 0.020),
+        (WheelSpeeds, 0.020),
+        (EgoMotion, 0.020),
+        (Powertrain, 0.100),
+        (DriverInput, 0.100),
+    ],
 )
 def test_timeouts_per_message(cls: type[Message], timeout_s: float) -> None:
     mon, enc = fresh()
@@ -250,8 +255,9 @@ def test_invalid_message_goes_stale_too() -> None:
 @pytest.mark.parametrize("frame_id", [0x200, 0x210])
 def test_impersonation_is_flagged_for_the_hold_time(frame_id: int) -> None:
     mon, enc = fresh(impersonation_hold_s=0.5)
-    frame = enc.encode(AebBrakeCmd(5.0, True, 3) if frame_id == 0x200
-                       else AebStatus(0, 25.5, False, 0, 0))
+    frame = enc.encode(
+        AebBrakeCmd(5.0, True, 3) if frame_id == 0x200 else AebStatus(0, 25.5, False, 0, 0)
+    )
     assert frame.arbitration_id == frame_id
     res = mon.on_frame(frame_id, frame.data, 10.0)
     assert res.status is DecodeStatus.IMPERSONATION and res.message is None
@@ -321,11 +327,17 @@ def test_bad_periods_are_refused(bad: object) -> None:
 
 
 @settings(max_examples=300, deadline=None)
-@given(st.lists(st.tuples(st.sampled_from([0x120, 0x130, 0x140, 0x150, 0x160, 0x200, 0x7F0,
-                                           0x7FF]),
-                          st.binary(max_size=9)), max_size=40))
+@given(
+    st.lists(
+        st.tuples(
+            st.sampled_from([0x120, 0x130, 0x140, 0x150, 0x160, 0x200, 0x7F0, 0x7FF]),
+            st.binary(max_size=9),
+        ),
+        max_size=40,
+    )
+)
 def test_random_frames_never_raise_and_counts_stay_consistent(
-    frames: list[tuple[int, bytes]]
+    frames: list[tuple[int, bytes]],
 ) -> None:
     mon = RxMonitor(DB)
     for i, (frame_id, data) in enumerate(frames):

@@ -37,13 +37,21 @@ DBC = DB.dbc
 RANGES: dict[type[Message], dict[str, tuple[float, float]]] = {
     RadarLead: {"gap_m": (0, 400), "rel_speed_mps": (-60, 60), "rel_accel_mps2": (-20, 20)},
     WheelSpeeds: {f: (0, 250) for f in ("fl_radps", "fr_radps", "rl_radps", "rr_radps")},
-    EgoMotion: {"speed_mps": (0, 100), "accel_mps2": (-20, 20),
-                "brake_pressure_mpa": (0, 25), "road_grade_pct": (-30, 30)},
+    EgoMotion: {
+        "speed_mps": (0, 100),
+        "accel_mps2": (-20, 20),
+        "brake_pressure_mpa": (0, 25),
+        "road_grade_pct": (-30, 30),
+    },
     Powertrain: {"drive_torque_nm": (-5000, 5000), "accel_pedal_pct": (0, 100)},
     DriverInput: {},
     AebBrakeCmd: {"pressure_req_mpa": (0, 25), "mode": (0, 3)},
-    AebStatus: {"state": (0, 5), "ttc_star_s": (0, 25.5), "fault_flags": (0, 255),
-                "cycle_overruns": (0, 255)},
+    AebStatus: {
+        "state": (0, 5),
+        "ttc_star_s": (0, 25.5),
+        "fault_flags": (0, 255),
+        "cycle_overruns": (0, 255),
+    },
     SimClock: {"tick": (0, 2**32 - 1), "period_us": (0, 2**16 - 1)},
 }
 
@@ -125,7 +133,8 @@ def test_fast_path_agrees_with_cantools_on_random_payloads(
     msg = DBC.get_message_by_frame_id(table.frame_id)
     in_range = all(
         s.minimum - 1e-9 <= theirs[s.name] <= s.maximum + 1e-9
-        for s in msg.signals if s.name in cls.SIGNALS.values()
+        for s in msg.signals
+        if s.name in cls.SIGNALS.values()
     )
     if in_range:
         assert res.status is DecodeStatus.OK, res.detail
@@ -164,8 +173,9 @@ def test_encode_clamps_to_the_dbc_range() -> None:
     frame = enc.encode(RadarLead(True, 1e9, -1e9, 35.0))
     res = decode(DB, frame.arbitration_id, frame.data)
     assert res.message == RadarLead(True, 400.0, -60.0, 20.0)
-    frame = enc.encode(AebStatus(state=9, ttc_star_s=99.0, fcw=False, fault_flags=-3,
-                                 cycle_overruns=0))
+    frame = enc.encode(
+        AebStatus(state=9, ttc_star_s=99.0, fcw=False, fault_flags=-3, cycle_overruns=0)
+    )
     res = decode(DB, frame.arbitration_id, frame.data)
     assert res.message == AebStatus(5, 25.5, False, 0, 0)
 
@@ -210,13 +220,15 @@ def test_encode_raw_sends_implausible_values_as_given() -> None:
     assert got["LEAD_DIST"] == pytest.approx(500.0)
     assert got["LEAD_REL_VEL"] == pytest.approx(70.0)
     assert got["LEAD_REL_ACC"] == pytest.approx(-25.0)
-    frame = enc.encode_raw(AebStatus(state=7, ttc_star_s=1.0, fcw=False, fault_flags=0,
-                                     cycle_overruns=0))
+    frame = enc.encode_raw(
+        AebStatus(state=7, ttc_star_s=1.0, fcw=False, fault_flags=0, cycle_overruns=0)
+    )
     assert decode(DB, frame.arbitration_id, frame.data).status is DecodeStatus.OUT_OF_RANGE
     # beyond what the bits hold: saturated, still no exception
     frame = enc.encode_raw(RadarLead(True, 1e9, 0.0, 0.0))
     assert DBC.decode_message(frame.arbitration_id, frame.data)["LEAD_DIST"] == pytest.approx(
-        65535 * 0.02)
+        65535 * 0.02
+    )
 
 
 def test_encode_raw_counter_control() -> None:
@@ -290,8 +302,10 @@ def test_random_bytes_never_raise(frame_id: int, data: bytes) -> None:
 def test_bytearray_and_memoryview_payloads() -> None:
     frame = Encoder(DB).encode(RadarLead(True, 10.0, 1.0, 0.5))
     for data in (bytearray(frame.data), memoryview(frame.data)):
-        assert decode(DB, frame.arbitration_id, data).message == decode(
-            DB, frame.arbitration_id, frame.data).message
+        assert (
+            decode(DB, frame.arbitration_id, data).message
+            == decode(DB, frame.arbitration_id, frame.data).message
+        )
 
 
 def test_sim_clock_has_no_e2e_bytes() -> None:

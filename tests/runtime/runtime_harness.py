@@ -94,8 +94,9 @@ class Bench:
         self.close()
 
     def send_frame(self, frame: CanFrame) -> None:
-        self.sim.send(can.Message(arbitration_id=frame.arbitration_id, data=frame.data,
-                                  is_extended_id=False))
+        self.sim.send(
+            can.Message(arbitration_id=frame.arbitration_id, data=frame.data, is_extended_id=False)
+        )
 
     def send(self, msg: Message) -> None:
         self.send_frame(self.enc.encode(msg))

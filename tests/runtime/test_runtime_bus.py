@@ -33,10 +33,34 @@ def port() -> int:
 
 
 def test_parse_bus_args_types() -> None:
-    args = parse_bus_args(["port=43113", "hop_limit=0", "x=-3", "h=0x1F", "f=2.5", "e=1e-3",
-                           "t=true", "F=False", "s=vcan0", "ip=ff15::1", "empty="])
-    assert args == {"port": 43113, "hop_limit": 0, "x": -3, "h": 31, "f": 2.5, "e": 0.001,
-                    "t": True, "F": False, "s": "vcan0", "ip": "ff15::1", "empty": ""}
+    args = parse_bus_args(
+        [
+            "port=43113",
+            "hop_limit=0",
+            "x=-3",
+            "h=0x1F",
+            "f=2.5",
+            "e=1e-3",
+            "t=true",
+            "F=False",
+            "s=vcan0",
+            "ip=ff15::1",
+            "empty=",
+        ]
+    )
+    assert args == {
+        "port": 43113,
+        "hop_limit": 0,
+        "x": -3,
+        "h": 31,
+        "f": 2.5,
+        "e": 0.001,
+        "t": True,
+        "F": False,
+        "s": "vcan0",
+        "ip": "ff15::1",
+        "empty": "",
+    }
     assert type(args["port"]) is int and type(args["f"]) is float and type(args["t"]) is bool
 
 
@@ -84,16 +108,24 @@ def test_unknown_interface_and_missing_channel_are_one_line() -> None:
 
 
 def test_run_without_socketcan_exits_1_with_one_line() -> None:
-    res = subprocess.run([sys.executable, "-m", "aebd", "run", "--interface", "socketcan",
-                          "--channel", "vcan-nope"], capture_output=True, text=True, timeout=60)
+    res = subprocess.run(
+        [sys.executable, "-m", "aebd", "run", "--interface", "socketcan", "--channel", "vcan-nope"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert res.returncode == 1
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and "cannot open socketcan channel vcan-nope" in lines[0], res.stderr
 
 
 def test_run_without_channel_exits_2_with_one_line() -> None:
-    res = subprocess.run([sys.executable, "-m", "aebd", "run", "--interface", "virtual"],
-                         capture_output=True, text=True, timeout=60)
+    res = subprocess.run(
+        [sys.executable, "-m", "aebd", "run", "--interface", "virtual"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and "no CAN channel given" in lines[0], res.stderr

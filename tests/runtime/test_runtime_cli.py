@@ -36,9 +36,23 @@ def test_main_returns_codes_instead_of_exiting() -> None:
 
 
 def test_bad_bus_arg_is_one_line_exit_2() -> None:
-    res = subprocess.run([sys.executable, "-m", "aebd", "run", "--interface", "virtual",
-                          "--channel", "x", "--bus-arg", "nonsense"],
-                         capture_output=True, text=True, timeout=60)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "aebd",
+            "run",
+            "--interface",
+            "virtual",
+            "--channel",
+            "x",
+            "--bus-arg",
+            "nonsense",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and "bad --bus-arg 'nonsense'" in lines[0], res.stderr

@@ -40,15 +40,27 @@ def test_shipped_config_is_valid_lists_every_key_and_equals_the_defaults() -> No
     import tomllib
 
     doc = tomllib.loads(ETC.read_text())
-    for section, cls in (("vehicle", VehicleParams), ("tyre", TyreParams),
-                         ("algorithm", AlgorithmParams), ("plausibility", PlausibilityParams)):
+    for section, cls in (
+        ("vehicle", VehicleParams),
+        ("tyre", TyreParams),
+        ("algorithm", AlgorithmParams),
+        ("plausibility", PlausibilityParams),
+    ):
         missing = {f.name for f in fields(cls)} - set(doc[section])
         assert not missing, f"etc/aebd.toml [{section}] lacks {sorted(missing)}"
 
 
 def test_core_fields_map_by_name() -> None:
-    cfg = parse_config({"vehicle": {"mass_kg": 1500}, "algorithm": {"stop_aware_ttc": True,
-                        "pressure_profile": "step", "ego_solver_steps": 20}})
+    cfg = parse_config(
+        {
+            "vehicle": {"mass_kg": 1500},
+            "algorithm": {
+                "stop_aware_ttc": True,
+                "pressure_profile": "step",
+                "ego_solver_steps": 20,
+            },
+        }
+    )
     assert cfg.controller.vehicle.mass_kg == 1500.0
     assert isinstance(cfg.controller.vehicle.mass_kg, float)
     assert cfg.controller.algorithm.stop_aware_ttc is True
@@ -65,23 +77,33 @@ def test_core_fields_map_by_name() -> None:
         ({"vehicle": {"mass_kg": -5.0}}, "vehicle.mass_kg", "-5.0", "must be > 0"),
         ({"vehicle": {"mass_kg": True}}, "vehicle.mass_kg", "True", "must be a number"),
         ({"algorithm": {"ttc_emerg_s": 6.0}}, "algorithm.ttc_emerg_s", "6.0", "ttc_brake_s"),
-        ({"algorithm": {"ego_solver_steps": 2.5}}, "algorithm.ego_solver_steps", "2.5",
-         "must be an integer"),
-        ({"algorithm": {"pressure_profile": "wavy"}}, "algorithm.pressure_profile", "'wavy'",
-         "'cubic' or 'step'"),
-        ({"algorithm": {"stop_aware_ttc": "yes"}}, "algorithm.stop_aware_ttc", "'yes'",
-         "true or false"),
+        (
+            {"algorithm": {"ego_solver_steps": 2.5}},
+            "algorithm.ego_solver_steps",
+            "2.5",
+            "must be an integer",
+        ),
+        (
+            {"algorithm": {"pressure_profile": "wavy"}},
+            "algorithm.pressure_profile",
+            "'wavy'",
+            "'cubic' or 'step'",
+        ),
+        (
+            {"algorithm": {"stop_aware_ttc": "yes"}},
+            "algorithm.stop_aware_ttc",
+            "'yes'",
+            "true or false",
+        ),
         ({"bus": {"clock": "sundial"}}, "bus.clock", "'sundial'", "'monotonic' or 'bus'"),
         ({"bus": {"interface": 3}}, "bus.interface", "3", "must be a string"),
         ({"bus": {"bus_args": {"port": [1]}}}, "bus.bus_args.port", "[1]", "string, number"),
         ({"bus": {"bus_args": 5}}, "bus.bus_args", "5", "must be a table"),
         ({"inputs": {"radar_period_s": 0.0}}, "inputs.radar_period_s", "0.0", "> 0"),
-        ({"runtime": {"status_period_cycles": 11}}, "runtime.status_period_cycles", "11",
-         "20 ms"),
+        ({"runtime": {"status_period_cycles": 11}}, "runtime.status_period_cycles", "11", "20 ms"),
         ({"runtime": {"realtime_priority": 100}}, "runtime.realtime_priority", "100", "1..99"),
         ({"runtime": {"log_level": "chatty"}}, "runtime.log_level", "'chatty'", "debug"),
-        ({"plausibility": {"debounce_cycles": 0}}, "plausibility.debounce_cycles", "0",
-         "[1, 50]"),
+        ({"plausibility": {"debounce_cycles": 0}}, "plausibility.debounce_cycles", "0", "[1, 50]"),
         ({"vehicle": 3}, "vehicle", "3", "must be a table"),
     ],
 )
@@ -97,14 +119,16 @@ def test_bad_values_are_rejected_with_key_value_and_reason(
 
 
 def test_all_problems_are_reported_at_once() -> None:
-    errors = errors_of({"bus": {"foo": 1, "clock": "x"}, "tyre": {"p_ex1": 3.0},
-                        "runtime": {"mlock": 1}})
+    errors = errors_of(
+        {"bus": {"foo": 1, "clock": "x"}, "tyre": {"p_ex1": 3.0}, "runtime": {"mlock": 1}}
+    )
     assert len(errors) == 4, errors
 
 
 def test_cli_overrides_the_bus_section() -> None:
-    cfg = parse_config({"bus": {"interface": "socketcan", "channel": "can0",
-                                "bus_args": {"a": 1, "b": 2}}})
+    cfg = parse_config(
+        {"bus": {"interface": "socketcan", "channel": "can0", "bus_args": {"a": 1, "b": 2}}}
+    )
     over = with_bus_overrides(cfg, channel="vcan0", bus_args={"b": 3}, clock="bus")
     assert over.bus.interface == "socketcan" and over.bus.channel == "vcan0"
     assert dict(over.bus.bus_args) == {"a": 1, "b": 3} and over.bus.clock == "bus"
@@ -121,8 +145,9 @@ def test_unreadable_and_broken_files(tmp_path: Path) -> None:
 
 
 def _aebd(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "aebd", *args], capture_output=True,
-                          text=True, timeout=60)
+    return subprocess.run(
+        [sys.executable, "-m", "aebd", *args], capture_output=True, text=True, timeout=60
+    )
 
 
 def test_check_config_cli_ok_and_errors(tmp_path: Path) -> None:
@@ -130,8 +155,7 @@ def test_check_config_cli_ok_and_errors(tmp_path: Path) -> None:
     assert ok.returncode == 0, ok.stderr
     assert ok.stdout.startswith("OK ") and "interface=socketcan" in ok.stdout
     bad = tmp_path / "bad.toml"
-    bad.write_text('[vehicle]\nmass_kg = "heavy"\n[algorithm]\nttc_brake_s = -1.0\n'
-                   '[wat]\nx = 1\n')
+    bad.write_text('[vehicle]\nmass_kg = "heavy"\n[algorithm]\nttc_brake_s = -1.0\n[wat]\nx = 1\n')
     res = _aebd("check-config", str(bad))
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()

@@ -23,10 +23,20 @@ R = 0.353
 
 def inputs(**kw: object) -> Inputs:
     base: dict[str, object] = dict(
-        lead_valid=True, gap_m=50.0, rel_speed_mps=-2.0, rel_accel_mps2=0.0,
-        lead_sample_time_s=0.0, ego_speed_mps=20.0, ego_accel_mps2=0.0,
-        brake_pressure_mpa=0.0, road_grade_pct=0.0, wheel_speeds_radps=(20.0 / R,) * 4,
-        drive_torque_nm=100.0, accel_pedal_pct=10.0, brake_pedal=False, aeb_switch_on=True,
+        lead_valid=True,
+        gap_m=50.0,
+        rel_speed_mps=-2.0,
+        rel_accel_mps2=0.0,
+        lead_sample_time_s=0.0,
+        ego_speed_mps=20.0,
+        ego_accel_mps2=0.0,
+        brake_pressure_mpa=0.0,
+        road_grade_pct=0.0,
+        wheel_speeds_radps=(20.0 / R,) * 4,
+        drive_torque_nm=100.0,
+        accel_pedal_pct=10.0,
+        brake_pedal=False,
+        aeb_switch_on=True,
     )
     base.update(kw)
     return Inputs(**base)  # type: ignore[arg-type]
@@ -54,19 +64,25 @@ def test_plausibility_checks() -> None:
     assert implausibility(inputs(gap_m=-1.0, lead_valid=False), 0, R, P) is None
     assert implausibility(inputs(gap_m=math.nan), 0, R, P) == "radar_not_finite"
     assert implausibility(inputs(wheel_speeds_radps=(10.0 / R,) * 4), 0, R, P) == (
-        "ego_speed_vs_wheels")
+        "ego_speed_vs_wheels"
+    )
     # within the margin: 1.5 m/s + 10 % of 20 m/s = 3.5 m/s
     assert implausibility(inputs(wheel_speeds_radps=(17.0 / R,) * 4), 0, R, P) is None
     # locked wheels under hard braking are legitimate
-    locked = inputs(wheel_speeds_radps=(0.0,) * 4, brake_pressure_mpa=12.0,
-                    ego_accel_mps2=-9.0)
+    locked = inputs(wheel_speeds_radps=(0.0,) * 4, brake_pressure_mpa=12.0, ego_accel_mps2=-9.0)
     assert implausibility(locked, 0, R, P) is None
     # stale messages are not judged by their old values
-    assert implausibility(inputs(wheel_speeds_radps=(0.0,) * 4),
-                          int(FaultFlags.WHEEL_SPEEDS_STALE), R, P) is None
+    assert (
+        implausibility(
+            inputs(wheel_speeds_radps=(0.0,) * 4), int(FaultFlags.WHEEL_SPEEDS_STALE), R, P
+        )
+        is None
+    )
     assert implausibility(inputs(accel_pedal_pct=120.0), 0, R, P) == "accel_pedal_out_of_range"
-    assert implausibility(inputs(ego_speed_mps=-2.0, wheel_speeds_radps=(0.0,) * 4), 0, R,
-                          P) == "negative_ego_speed"
+    assert (
+        implausibility(inputs(ego_speed_mps=-2.0, wheel_speeds_radps=(0.0,) * 4), 0, R, P)
+        == "negative_ego_speed"
+    )
 
 
 def test_plausibility_debounce() -> None:
@@ -137,8 +153,7 @@ def test_frames_are_stamped_in_whole_microseconds_on_receipt() -> None:
     loop, bus, peer = _loop_on_virtual_bus()
     try:
         f = Encoder(DB).encode(RadarLead(True, 40.0, -3.0, 0.0))
-        peer.send(can.Message(arbitration_id=f.arbitration_id, data=f.data,
-                              is_extended_id=False))
+        peer.send(can.Message(arbitration_id=f.arbitration_id, data=f.data, is_extended_id=False))
         peer.send(can.Message(arbitration_id=0x7F0, data=bytes(8), is_extended_id=False))
         loop.run_once(time.monotonic_ns())
         t = loop.cycle.monitor.latest_time_s(RadarLead)
@@ -208,13 +223,20 @@ def test_reconfigure_takes_controller_params_and_flags_restart_only_settings() -
     from aebd.config import BusConfig, InputsConfig, parse_config
 
     cycle = ControlCycle(AebdConfig(), DB)
-    new = parse_config({"algorithm": {"ttc_brake_s": 4.0, "ttc_fcw_s": 5.0},
-                        "plausibility": {"speed_margin_mps": 3.0}})
+    new = parse_config(
+        {
+            "algorithm": {"ttc_brake_s": 4.0, "ttc_fcw_s": 5.0},
+            "plausibility": {"speed_margin_mps": 3.0},
+        }
+    )
     assert cycle.reconfigure(new) == []
     assert cycle.config.controller.algorithm.ttc_brake_s == 4.0
     assert cycle.config.plausibility.speed_margin_mps == 3.0
-    moved = replace(new, bus=BusConfig(interface="socketcan", channel="can1"),
-                    inputs=InputsConfig(radar_period_s=0.05))
+    moved = replace(
+        new,
+        bus=BusConfig(interface="socketcan", channel="can1"),
+        inputs=InputsConfig(radar_period_s=0.05),
+    )
     notes = cycle.reconfigure(moved)
     assert len(notes) == 2 and all("restart" in n for n in notes)
     assert cycle.config.inputs == InputsConfig()  # the monitor keeps its radar period

@@ -40,8 +40,10 @@ pytestmark = pytest.mark.slow
 
 
 def _group() -> tuple[str, int]:
-    return (f"239.{random.randint(100, 250)}.{random.randint(0, 255)}.{random.randint(1, 254)}",
-            random.randint(40000, 60000))
+    return (
+        f"239.{random.randint(100, 250)}.{random.randint(0, 255)}.{random.randint(1, 254)}",
+        random.randint(40000, 60000),
+    )
 
 
 class Sim:
@@ -52,8 +54,9 @@ class Sim:
 
     def send(self, msg: Message) -> None:
         f = self.enc.encode(msg)
-        self.bus.send(can.Message(arbitration_id=f.arbitration_id, data=f.data,
-                                  is_extended_id=False))
+        self.bus.send(
+            can.Message(arbitration_id=f.arbitration_id, data=f.data, is_extended_id=False)
+        )
 
     def tick(self, k: int, timeout_s: float = 0.5, tries: int = 4) -> list[Message]:
         if self.inputs:
@@ -110,9 +113,25 @@ def _start(group: str, port: int, *extra: str) -> subprocess.Popen[str]:
     env = dict(os.environ)
     env.pop("NOTIFY_SOCKET", None)
     return subprocess.Popen(
-        [sys.executable, "-m", "aebd", "run", "--interface", "udp_multicast", "--channel",
-         group, "--bus-arg", f"port={port}", "--clock", "bus", *extra],
-        stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, env=env,
+        [
+            sys.executable,
+            "-m",
+            "aebd",
+            "run",
+            "--interface",
+            "udp_multicast",
+            "--channel",
+            group,
+            "--bus-arg",
+            f"port={port}",
+            "--clock",
+            "bus",
+            *extra,
+        ],
+        stderr=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        text=True,
+        env=env,
     )
 
 
@@ -187,9 +206,24 @@ def test_monotonic_daemon_paces_notifies_reloads_and_stops(tmp_path: Path) -> No
     env.pop("WATCHDOG_PID", None)
     env.update(NOTIFY_SOCKET=str(notify_path), WATCHDOG_USEC="200000", JOURNAL_STREAM="8:1")
     proc = subprocess.Popen(
-        [sys.executable, "-m", "aebd", "run", "--config", str(config), "--interface",
-         "udp_multicast", "--channel", group, "--bus-arg", f"port={port}"],
-        stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, env=env,
+        [
+            sys.executable,
+            "-m",
+            "aebd",
+            "run",
+            "--config",
+            str(config),
+            "--interface",
+            "udp_multicast",
+            "--channel",
+            group,
+            "--bus-arg",
+            f"port={port}",
+        ],
+        stderr=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        text=True,
+        env=env,
     )
     sim = Sim(group, port)
     try:
@@ -207,8 +241,9 @@ def test_monotonic_daemon_paces_notifies_reloads_and_stops(tmp_path: Path) -> No
         commands = [m for _, m in cmds if isinstance(m, AebBrakeCmd)]
         # one status per 10 commands (+-1 at the edges), FAULT: nothing is sent to it
         assert abs(len(commands) - 10 * len(statuses)) <= 10
-        assert statuses and all(s.state == AebState.FAULT and s.fault_flags & 0x1F == 0x1F
-                                for s in statuses)
+        assert statuses and all(
+            s.state == AebState.FAULT and s.fault_flags & 0x1F == 0x1F for s in statuses
+        )
         # SIM_CLOCK is ignored on the monotonic clock: no extra answers, no crash
         sim.send(SimClock(5, 2000))
         # a bad configuration on SIGHUP is logged and the old one kept
@@ -230,8 +265,10 @@ def test_monotonic_daemon_paces_notifies_reloads_and_stops(tmp_path: Path) -> No
         assert "Traceback" not in err
         print(f"stopped {stop_s * 1e3:.0f} ms after SIGTERM")  # figure, not an assert
         # journald style: "LEVEL message", no timestamps
-        assert all(line.split(" ", 1)[0] in ("INFO", "WARNING", "ERROR")
-                   for line in err.strip().splitlines()), err
+        assert all(
+            line.split(" ", 1)[0] in ("INFO", "WARNING", "ERROR")
+            for line in err.strip().splitlines()
+        ), err
         datagrams: list[bytes] = []
         while True:
             try:

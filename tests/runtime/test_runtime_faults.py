@@ -75,8 +75,10 @@ def test_slow_radar_times_out_at_the_100ms_cap() -> None:
 
 @pytest.mark.parametrize(
     ("switch", "bit"),
-    [("send_powertrain", FaultFlags.POWERTRAIN_STALE),
-     ("send_driver", FaultFlags.DRIVER_INPUT_STALE)],
+    [
+        ("send_powertrain", FaultFlags.POWERTRAIN_STALE),
+        ("send_driver", FaultFlags.DRIVER_INPUT_STALE),
+    ],
 )
 def test_stale_powertrain_or_driver_input_flag_but_do_not_fault(
     switch: str, bit: FaultFlags
@@ -101,8 +103,9 @@ def test_five_bad_frames_make_the_message_invalid_then_recover(kind: str) -> Non
             if kind == "crc":
                 frame = b.enc.encode_raw(b.sensors.radar, corrupt_crc=True)
             else:
-                frame = b.enc.encode_raw(b.sensors.radar, counter=(frozen - 1) % 15,
-                                         advance=False)  # frozen: the last counter again
+                frame = b.enc.encode_raw(
+                    b.sensors.radar, counter=(frozen - 1) % 15, advance=False
+                )  # frozen: the last counter again
             b.send_frame(frame)
             b.tick()
             invalid = bool(b.cycle.fault_flags & FaultFlags.MESSAGE_INVALID)
@@ -164,8 +167,10 @@ def test_our_own_frames_are_not_impersonation() -> None:
     [
         (lambda s: replace(s, driver=replace(s.driver, brake_pedal=True)), "driver_brake"),
         (lambda s: replace(s, driver=replace(s.driver, aeb_switch_on=False)), "switch_off"),
-        (lambda s: replace(s, powertrain=replace(s.powertrain, accel_pedal_pct=95.0)),
-         "accel_override"),
+        (
+            lambda s: replace(s, powertrain=replace(s.powertrain, accel_pedal_pct=95.0)),
+            "accel_override",
+        ),
     ],
 )
 def test_driver_overrides_inhibit_and_recover(change: Callable[..., object], reason: str) -> None:

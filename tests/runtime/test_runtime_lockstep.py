@@ -131,8 +131,12 @@ def test_same_frames_same_times_same_outputs() -> None:
             runs.append(out)
     assert runs[0] == runs[1]
     # The script does make the daemon change its mind (the comparison is not trivial).
-    statuses = {decode(_DB, f.arbitration_id, f.data).message
-                for frames in runs[0] for f in frames if f.arbitration_id == 0x210}
+    statuses = {
+        decode(_DB, f.arbitration_id, f.data).message
+        for frames in runs[0]
+        for f in frames
+        if f.arbitration_id == 0x210
+    }
     assert len(statuses) > 3
 
 

@@ -22,10 +22,12 @@ def _ini(path: Path) -> configparser.ConfigParser:
     return cp
 
 
-@pytest.mark.skipif(ANALYZE is None, reason="systemd-analyze not installed (apt-get install "
-                    "systemd)")
-@pytest.mark.parametrize(("unit", "binary"), [("aebd.service", "/usr/bin/aebd"),
-                                              ("hil-sim.service", "/usr/bin/hil_sim")])
+@pytest.mark.skipif(
+    ANALYZE is None, reason="systemd-analyze not installed (apt-get install systemd)"
+)
+@pytest.mark.parametrize(
+    ("unit", "binary"), [("aebd.service", "/usr/bin/aebd"), ("hil-sim.service", "/usr/bin/hil_sim")]
+)
 def test_units_verify(tmp_path: Path, unit: str, binary: str) -> None:
     stub = tmp_path / "stub"
     stub.write_text("#!/bin/sh\nexit 0\n")
@@ -33,8 +35,12 @@ def test_units_verify(tmp_path: Path, unit: str, binary: str) -> None:
     text = (SYSTEMD / unit).read_text()
     assert binary in text
     (tmp_path / unit).write_text(text.replace(binary, str(stub)))
-    res = subprocess.run([str(ANALYZE), "verify", "--man=no", str(tmp_path / unit)],
-                         capture_output=True, text=True, timeout=60)
+    res = subprocess.run(
+        [str(ANALYZE), "verify", "--man=no", str(tmp_path / unit)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert res.returncode == 0, res.stdout + res.stderr
     relevant = [line for line in res.stderr.splitlines() if unit in line]
     assert relevant == [], res.stderr
@@ -47,8 +53,12 @@ def test_daemon_unit_contract() -> None:
     assert svc["Restart"] == "on-failure" and svc["WatchdogSec"]
     assert svc["CPUSchedulingPolicy"] == "fifo" and svc["DynamicUser"] == "yes"
     assert svc["ProtectSystem"] == "strict" and svc["NoNewPrivileges"] == "yes"
-    assert set(svc["RestrictAddressFamilies"].split()) == {"AF_CAN", "AF_UNIX", "AF_INET",
-                                                           "AF_INET6"}
+    assert set(svc["RestrictAddressFamilies"].split()) == {
+        "AF_CAN",
+        "AF_UNIX",
+        "AF_INET",
+        "AF_INET6",
+    }
 
 
 def test_network_files() -> None:
@@ -61,11 +71,19 @@ def test_network_files() -> None:
 
 
 def test_install_script_puts_config_and_units_in_place(tmp_path: Path) -> None:
-    res = subprocess.run(["sh", str(SYSTEMD / "install.sh"), "--bench"],
-                         env={"DESTDIR": str(tmp_path), "PATH": "/usr/bin:/bin"},
-                         capture_output=True, text=True, timeout=60)
+    res = subprocess.run(
+        ["sh", str(SYSTEMD / "install.sh"), "--bench"],
+        env={"DESTDIR": str(tmp_path), "PATH": "/usr/bin:/bin"},
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert res.returncode == 0, res.stderr
     assert (tmp_path / "etc/aebd/aebd.toml").read_text() == (ROOT / "etc/aebd.toml").read_text()
-    for rel in ("etc/systemd/system/aebd.service", "etc/systemd/system/hil-sim.service",
-                "etc/systemd/network/80-can0.network", "etc/systemd/network/80-vcan0.netdev"):
+    for rel in (
+        "etc/systemd/system/aebd.service",
+        "etc/systemd/system/hil-sim.service",
+        "etc/systemd/network/80-can0.network",
+        "etc/systemd/network/80-vcan0.netdev",
+    ):
         assert (tmp_path / rel).is_file(), rel
