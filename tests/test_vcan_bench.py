@@ -170,7 +170,7 @@ def suite(mode: str, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Suite
     guest_base = base / "guest"
     t0 = time.monotonic()
     res = bench(["run", "--timeout", str(SUITE_TIMEOUT_S), "--writable", str(base), "--",
-                 PY, "-m", "pytest", "tests/vcan", "-p", "no:cacheprovider", "-rA",
+                 PY, "-m", "pytest", "tests/vcan", "-p", "no:cacheprovider", "-rA", "--durations=0",
                  "--basetemp", str(guest_base)], SUITE_TIMEOUT_S + 60)  # fmt: skip
     yield Suite(res.returncode, time.monotonic() - t0, guest_base / "reports")
 

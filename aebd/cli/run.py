@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from aebd.runtime.bus import BusArgError, parse_bus_args
+from aebd.runtime.bus import BusArgError, add_bus_arguments, parse_bus_args
 from aebd.runtime.daemon import EXIT_USAGE, RunOptions, run_daemon
 from aebd.runtime.logsetup import setup_logging
 
@@ -26,19 +26,7 @@ def add_subparser(subparsers: Any) -> None:
         help="TOML configuration (default: built-in defaults)",
     )
     p.add_argument("--dbc", type=Path, metavar="FILE", help="DBC file (default: dbc/aeb.dbc)")
-    p.add_argument(
-        "--interface",
-        metavar="NAME",
-        help="python-can interface: socketcan, virtual, udp_multicast, ...",
-    )
-    p.add_argument("--channel", metavar="NAME", help="channel of the interface, e.g. vcan0")
-    p.add_argument(
-        "--bus-arg",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="keyword for can.Bus (int, float, bool where it looks like one); repeatable",
-    )
+    add_bus_arguments(p)
     p.add_argument(
         "--clock",
         choices=("monotonic", "bus"),

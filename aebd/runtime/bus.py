@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import argparse
 import re
 from collections.abc import Iterable, Mapping
 from typing import Any
@@ -37,6 +38,23 @@ class BusOpenError(RuntimeError):
 
 class BusArgError(ValueError):
     """A ``--bus-arg`` is not of the form ``KEY=VALUE``."""
+
+
+def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
+    """The ICD's bus options, shared by ``aebd run`` and ``hil_sim run``."""
+    parser.add_argument(
+        "--interface",
+        metavar="NAME",
+        help="python-can interface: socketcan, virtual, udp_multicast, ...",
+    )
+    parser.add_argument("--channel", metavar="NAME", help="channel of the interface, e.g. vcan0")
+    parser.add_argument(
+        "--bus-arg",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="keyword for can.Bus (int, float, bool where it looks like one); repeatable",
+    )
 
 
 def parse_bus_value(text: str) -> object:

@@ -1,4 +1,5 @@
-"""Helpers shared by the subcommands: bus options, outputs, error lines."""
+"""Helpers shared by the subcommands: bus options (the ICD's, from aebd.runtime.bus), outputs,
+error lines."""
 
 from __future__ import annotations
 
@@ -12,22 +13,6 @@ EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_EXPECT = 0, 1, 2, 3
 
 def err(text: str) -> None:
     print(f"hil_sim: {text}", file=sys.stderr)
-
-
-def add_bus_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--interface",
-        metavar="NAME",
-        help="python-can interface: socketcan, virtual, udp_multicast, ...",
-    )
-    p.add_argument("--channel", metavar="NAME", help="channel of the interface, e.g. vcan0")
-    p.add_argument(
-        "--bus-arg",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="keyword for can.Bus (int, float, bool where it looks like one); repeatable",
-    )
 
 
 def add_timing_arguments(p: argparse.ArgumentParser) -> None:

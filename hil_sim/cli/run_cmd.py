@@ -7,11 +7,10 @@ from pathlib import Path
 from typing import Any
 
 from aebd.logs import LogError, open_recorder
-from aebd.runtime.bus import BusArgError, BusOpenError, open_bus, parse_bus_args
+from aebd.runtime.bus import BusArgError, BusOpenError, add_bus_arguments, open_bus, parse_bus_args
 from hil_sim.cli.common import (
     EXIT_FAIL,
     EXIT_USAGE,
-    add_bus_arguments,
     add_timing_arguments,
     err,
     expectations_code,
