@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import re
 from collections.abc import Iterable, Mapping
 from typing import Any
@@ -138,6 +139,11 @@ def open_bus(
     filters = _filters(receive_ids)
     if filters is not None:
         kwargs.setdefault("can_filters", filters)
+    # python-can logs its own line for some failures (socketcan: "Could not access SocketCAN
+    # device ..."); the caller prints ours, so keep python-can quiet while the bus opens.
+    can_log = logging.getLogger("can")
+    level = can_log.level
+    can_log.setLevel(logging.CRITICAL)
     try:
         return can.Bus(interface=interface, channel=channel, **kwargs)
     except can.CanInterfaceNotImplementedError as err:
@@ -148,3 +154,5 @@ def open_bus(
         ) from None
     except Exception as err:
         raise BusOpenError(f"cannot open {interface} channel {channel}: {_reason(err)}") from None
+    finally:
+        can_log.setLevel(level)

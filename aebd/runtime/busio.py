@@ -4,7 +4,10 @@
 
 * ``recv`` returns the next usable frame or ``None``: error frames are counted and logged
   (rate-limited), never decoded; our own frames handed back by the bus are dropped
-  (``is_rx`` False on socketcan, :class:`~aebd.runtime.echo.EchoFilter` on udp_multicast);
+  (:class:`~aebd.runtime.echo.EchoFilter` on udp_multicast; socketcan is opened with
+  ``receive_own_messages=False``, so the kernel never hands them back). ``is_rx`` is not
+  used: on socketcan it is False for every frame sent from this host (MSG_DONTROUTE), by
+  any process, i.e. for everything hil_sim sends on vcan0;
 * ``send`` transmits :class:`~aebd.codec.CanFrame` s;
 * a bus error (``can.CanError``, ``OSError`` such as ENETDOWN when an interface goes down)
   is logged once with one line, counted, and the call returns as if nothing came; the
@@ -96,9 +99,6 @@ class BusIO:
                 self._recovered()
             if msg.is_error_frame:
                 self._error_frame()
-                continue
-            if not msg.is_rx:
-                self.own_frames_dropped += 1
                 continue
             if echo.enabled and echo.is_echo(msg.arbitration_id, bytes(msg.data)):
                 self.own_frames_dropped += 1

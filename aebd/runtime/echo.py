@@ -1,13 +1,14 @@
 """Recognising our own transmissions when the bus hands them back to us.
 
-python-can's ``udp_multicast`` delivers every datagram to every member of the group,
-including the sender (IP multicast loopback), and marks it ``is_rx``; ``receive_own_messages``
-cannot be switched off there. socketcan with ``receive_own_messages=False`` does not echo,
-and echoes that slip through carry ``is_rx=False``. A frame with one of our identifiers
-that is not such an echo is impersonation (FAULT_FLAGS bit 7), so an echoing bus needs this
-filter: it remembers the last frames we sent and consumes one match per echo. A forged copy
-of one of the last few frames we sent would pass as an echo; with the rolling COUNTER and
-CRC that is a replay of a frame a few ms old, which the filter cannot tell from an echo.
+python-can's ``udp_multicast`` delivers every datagram to every member of the group, including
+the sender (IP multicast loopback), and marks it ``is_rx``; ``receive_own_messages`` cannot be
+switched off there. socketcan with ``receive_own_messages=False`` does not echo (the kernel
+filters per socket); its ``is_rx`` is False for any frame sent from this host, by any process,
+so it cannot tell our frames from a local simulator's. A frame with one of our identifiers that
+is not such an echo is impersonation (FAULT_FLAGS bit 7), so an echoing bus needs this filter:
+it remembers the last frames we sent and consumes one match per echo. A forged copy of one of
+the last few frames we sent would pass as an echo; with the rolling COUNTER and CRC that is a
+replay of a frame a few ms old, which the filter cannot tell from an echo.
 """
 
 from __future__ import annotations

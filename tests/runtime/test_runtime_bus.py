@@ -205,7 +205,37 @@ def test_error_frames_are_counted_never_returned() -> None:
     bus = _FlakyBus()
     io = BusIO(bus, EchoFilter(False))
     bus.queue.append(can.Message(is_error_frame=True))
-    bus.queue.append(can.Message(arbitration_id=0x200, data=bytes(8), is_rx=False))
     assert io.recv(0.0) is None
-    assert io.error_frames == 1 and io.own_frames_dropped == 1
+    assert io.error_frames == 1 and io.rx_frames == 0
     bus.shutdown()
+
+
+def test_frames_from_other_local_processes_are_received() -> None:
+    """On socketcan every frame sent from this host has is_rx False (MSG_DONTROUTE), the
+    simulator's on vcan0 included; the kernel already keeps our own socket's frames out."""
+    bus = _FlakyBus()
+    io = BusIO(bus, EchoFilter(False))
+    bus.queue.append(can.Message(arbitration_id=0x120, data=bytes(8), is_rx=False))
+    msg = io.recv(0.0)
+    assert msg is not None and msg.arbitration_id == 0x120
+    assert io.rx_frames == 1 and io.own_frames_dropped == 0
+    bus.shutdown()
+
+
+def test_python_can_stays_quiet_while_a_bus_fails_to_open(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    """Only our one line: python-can's own log record about the failure is suppressed."""
+
+    def failing_bus(*args: object, **kwargs: object) -> can.BusABC:
+        logging.getLogger("can.interfaces.fake").error("Could not access device vcan9")
+        raise OSError(19, "No such device")
+
+    caplog.set_level(logging.DEBUG)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(can, "Bus", failing_bus)
+        with pytest.raises(BusOpenError) as err:
+            open_bus("socketcan", "vcan9", {}, None)
+    assert "vcan9" in str(err.value) and "No such device" in str(err.value)
+    assert not [r for r in caplog.records if r.name.startswith("can")]
+    assert logging.getLogger("can").level == logging.NOTSET
