@@ -36,13 +36,6 @@ SUITE_TIMEOUT_S = 1500.0
 
 pytestmark = pytest.mark.slow
 
-# See tests/vcan/vcanlib.py IS_RX_BUG: the guest's lockstep runs leave no report until fixed.
-IS_RX_BUG = pytest.mark.xfail(
-    strict=True,
-    reason="aebd ignores every socketcan frame from local processes (is_rx False on vcan): "
-    "no socketcan lockstep report to compare (see tests/vcan/vcanlib.py IS_RX_BUG)",
-)
-
 
 def bench(args: list[str], timeout_s: float = 300.0) -> subprocess.CompletedProcess[str]:
     t0 = time.monotonic()
@@ -207,7 +200,6 @@ def _host_lockstep(scenario: str, report: Path, log: Path) -> dict[str, Any]:
     return rep
 
 
-@IS_RX_BUG
 @pytest.mark.parametrize("scenario", COMPARED)
 def test_vcan_lockstep_is_bit_identical_to_host(
     suite: Suite, scenario: str, tmp_path: Path

@@ -160,7 +160,7 @@ class AlgorithmParams:
     stop_aware_ttc: bool = False
     pressure_profile: PressureProfile = "cubic"  # "step": the paper's stiff baseline
     accel_pedal_override_pct: float = 90.0  # kick-down that inhibits AEB
-    ego_solver_steps: int = 50  # fixed RK4 steps over the recovery window
+    ego_solver_steps: int = 24  # fixed RK4 steps over the recovery window (even: Simpson)
 
     def __post_init__(self) -> None:
         s = "algorithm"

@@ -51,7 +51,8 @@ def test_planned_motion_reproduces_ttc_profile(
 @pytest.mark.parametrize(("gap", "v", "a", "slope"), CASES)
 def test_rk4_matches_rk45(gap: float, v: float, a: float, slope: float) -> None:
     ttc = _profile(gap, v, a, slope)
-    plan = plan_ego(ttc, gap, v, 25.0, NO_LEAD_ACCEL, 50)
+    steps = ControllerParams().algorithm.ego_solver_steps  # the loop's own grid
+    plan = plan_ego(ttc, gap, v, 25.0, NO_LEAD_ACCEL, steps)
 
     def rhs(t: float, y: np.ndarray) -> list[float]:
         return [y[1], gap_accel_mps2(y[0], y[1], ttc.value(t))]

@@ -17,7 +17,7 @@ from typing import Any
 
 import pytest
 
-from .vcanlib import IS_RX_BUG, aebd, run_cli
+from .vcanlib import aebd, run_cli
 
 pytestmark = pytest.mark.vcan
 
@@ -48,7 +48,6 @@ def _figures(rep: dict[str, Any]) -> None:
     print({k: rep.get(k) for k in keys})
 
 
-@IS_RX_BUG
 @pytest.mark.parametrize("scenario", LOCKSTEP_SCENARIOS)
 def test_lockstep_on_vcan0(scenario: str, tmp_path: Path, tmp_path_factory: Any) -> None:
     report = tmp_path / f"{scenario}.json"
@@ -70,7 +69,6 @@ def test_lockstep_on_vcan0(scenario: str, tmp_path: Path, tmp_path_factory: Any)
     assert rep["missed_cmds"] == 0
 
 
-@IS_RX_BUG
 def test_realtime_on_vcan0(tmp_path: Path) -> None:
     """The monotonic 500 Hz loop on socketcan. Under emulation its timing means little:
     checked is only that frames flow both ways, the run completes, and the daemon reacts

@@ -16,8 +16,6 @@ import pytest
 
 from .conftest import ip_link
 from .vcanlib import (
-    CAN_LOG_LINE,
-    IS_RX_BUG,
     START_TIMEOUT_S,
     StatusWatch,
     aebd,
@@ -45,7 +43,6 @@ def _one_line_error(res: subprocess.CompletedProcess[str]) -> str:
     return lines[0]
 
 
-@CAN_LOG_LINE
 def test_aebd_missing_interface_is_one_line() -> None:
     res = run_cli(["aebd", "run", "--interface", "socketcan", "--channel", "vcan9"])
     line = _one_line_error(res)
@@ -53,7 +50,6 @@ def test_aebd_missing_interface_is_one_line() -> None:
     assert "vcan9" in line
 
 
-@CAN_LOG_LINE
 def test_hil_sim_missing_interface_is_one_line(tmp_path: Path) -> None:
     probe = run_cli(["hil_sim", "run", "--help"])
     if probe.returncode != 0:
@@ -78,7 +74,6 @@ def _standby(bus: can.BusABC, watch: StatusWatch) -> None:
     )
 
 
-@IS_RX_BUG
 def test_error_frames_are_counted_and_survived(vcan0: str, tmp_path: Path) -> None:
     feed_bus = socketcan_bus(vcan0)
     rx = status_bus(vcan0)
@@ -109,7 +104,6 @@ def test_error_frames_are_counted_and_survived(vcan0: str, tmp_path: Path) -> No
     assert "Traceback" not in log
 
 
-@IS_RX_BUG
 def test_link_down_is_fault_and_up_recovers(vcan0: str, link_control: None, tmp_path: Path) -> None:
     feed_bus = socketcan_bus(vcan0)
     rx = status_bus(vcan0)

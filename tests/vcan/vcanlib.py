@@ -20,7 +20,6 @@ from pathlib import Path
 from typing import Any
 
 import can
-import pytest
 
 from aebd.codec import (
     AebStatus,
@@ -36,27 +35,6 @@ from aebd.codec import (
 )
 
 BIN = Path(sys.executable).parent  # the venv of this checkout
-
-# Known daemon problems these tests found (strict: an XPASS fails, remove the mark then).
-IS_RX_BUG = pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "aebd drops every received frame whose python-can is_rx is False (BusIO.recv in "
-        "aebd/runtime/busio.py); on socketcan is_rx is False for every frame created on this "
-        "host (MSG_DONTROUTE), i.e. all frames on vcan0 from hil_sim or any local process, so "
-        "the daemon receives nothing. On socketcan it must not use is_rx "
-        "(receive_own_messages=False already keeps its own frames out, in the kernel)."
-    ),
-)
-CAN_LOG_LINE = pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "python-can's socketcan backend logs 'Could not access SocketCAN device vcan9 "
-        "([Errno 19] No such device)' itself (logger can.interfaces.socketcan.socketcan, "
-        "printed by logging.lastResort as the root logger has no handler) before the "
-        "program's own line: aebd and hil_sim must silence or route the 'can' logger."
-    ),
-)
 STATUS_ID = 0x210
 CMD_ID = 0x200
 # Start-up of a Python daemon in the emulated guest takes tens of seconds.

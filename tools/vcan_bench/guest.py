@@ -90,6 +90,20 @@ def qemu_command(
     return cmd
 
 
+TMP_PREFIX = "vcan-bench-"
+
+
+def _remove_stale_tempdirs() -> None:
+    """Temp dirs left by a runner that was SIGKILLed (its QEMU died with it)."""
+    for d in Path(tempfile.gettempdir()).glob(f"{TMP_PREFIX}*"):
+        try:
+            pid = int((d / "owner").read_text())
+        except (OSError, ValueError):
+            continue
+        if not Path(f"/proc/{pid}").exists():
+            shutil.rmtree(d, ignore_errors=True)
+
+
 def _die_with_parent() -> None:
     """In the child: get SIGKILL when the runner dies, however it dies."""
     libc = ctypes.CDLL(None, use_errno=True)
@@ -154,7 +168,9 @@ def run_in_guest(
         _check_path(p)
     shares = [initramfs.Share(tag=f"w{i}", path=p) for i, p in enumerate(paths)]
     nonce = secrets.token_hex(8)
-    tmp = Path(tempfile.mkdtemp(prefix="vcan-bench-"))
+    _remove_stale_tempdirs()
+    tmp = Path(tempfile.mkdtemp(prefix=TMP_PREFIX))
+    (tmp / "owner").write_text(str(os.getpid()))
     proc: subprocess.Popen[bytes] | None = None
     fifo_fd = -1
     t0 = time.monotonic()
