@@ -50,7 +50,7 @@ def bench(args: list[str], timeout_s: float = 300.0) -> subprocess.CompletedProc
     )
     print(f"vcan_bench {' '.join(args[:4])}...: exit {res.returncode}, "
           f"{time.monotonic() - t0:.1f} s")  # fmt: skip
-    print(res.stdout[-6000:], res.stderr[-3000:], sep="\n")
+    print(res.stdout[-40000:], res.stderr[-4000:], sep="\n")
     return res
 
 

@@ -5,9 +5,18 @@ set -uo pipefail
 cd "$(dirname "$0")/.."
 bash tools/setup.sh || exit 1
 
+# The real-kernel SocketCAN bench (tests/test_vcan_bench.py) needs QEMU and a Debian kernel
+# where the host has no vcan; as root, install and cache them first (a few seconds when cached).
+if [ "$(id -u)" = 0 ]; then
+    echo "== vcan bench setup"
+    .venv/bin/python -m tools.vcan_bench setup || echo "vcan bench setup failed (its tests will say why)"
+fi
+
 status=0
 echo "== ruff check"
 .venv/bin/ruff check . || status=1
+echo "== ruff format --check"
+.venv/bin/ruff format --check . || status=1
 echo "== mypy"
 .venv/bin/mypy || status=1
 echo "== pytest"
