@@ -12,11 +12,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from aebd.core.params import AlgorithmParams
+from aebd.physics.ttc import ttc_star
 from hil_sim.report import arrays, jerk_mps3
 from hil_sim.runlog import RunLog
 from hil_sim.scenario import TICK_S
 from hil_sim.simulation import Simulation
-from hil_sim.ttc import ttc_star_s
 
 
 def plot_run(
@@ -28,7 +28,7 @@ def plot_run(
     t = a["t_s"]
     ttc = np.array(
         [
-            ttc_star_s(g, lv - ev, la - ea) if vis else math.inf
+            ttc_star(g, lv - ev, la - ea) if vis else math.inf
             for g, lv, ev, la, ea, vis in zip(
                 a["gap_m"],
                 a["lead_speed_mps"],

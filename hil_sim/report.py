@@ -19,11 +19,11 @@ from scipy.signal import butter, filtfilt
 
 from aebd.codec import AebStatus
 from aebd.core.types import AebMode, AebState
+from aebd.physics.ttc import ttc_star
 from hil_sim.runlog import RunLog
 from hil_sim.scenario import TICK_S, Expectations, Scenario
 from hil_sim.simulation import Simulation
 from hil_sim.trace import Trace
-from hil_sim.ttc import ttc_star_s
 
 JERK_CUTOFF_HZ = 10.0
 JERK_MIN_SPEED_MPS = 1.0
@@ -153,7 +153,7 @@ def build_report(sim: Simulation, log: RunLog, include_hex: bool = True) -> dict
     rel_a = a["lead_accel_mps2"] - a["ego_accel_mps2"]
     ttc = np.array(
         [
-            ttc_star_s(g, v, acc) if vis else math.inf
+            ttc_star(g, v, acc) if vis else math.inf
             for g, v, acc, vis in zip(a["gap_m"], rel_v, rel_a, visible, strict=True)
         ]
     )
