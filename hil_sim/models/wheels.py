@@ -27,11 +27,6 @@ _MAX_ITER = 30
 _TOL_RADPS = 0.02
 
 
-def slip_ratio(speed_mps: float, omega_radps: float, radius_m: float, floor_mps: float) -> float:
-    """``(v - r w) / max(v, v_floor)``: positive braking; the floor keeps standstill finite."""
-    return (speed_mps - radius_m * omega_radps) / max(speed_mps, floor_mps)
-
-
 def wheel_step(
     omega_radps: float,
     speed_mps: float,
