@@ -24,6 +24,7 @@ import can
 
 from aebd.codec import CanFrame
 from aebd.runtime.echo import EchoFilter
+from aebd.runtime.recording import FrameRecorder
 
 log = logging.getLogger("aebd")
 
@@ -51,6 +52,7 @@ class BusIO:
         "_bus",
         "_echo",
         "_error_frames_logged_at",
+        "_recorder",
         "bus_errors",
         "down",
         "error_frames",
@@ -59,9 +61,12 @@ class BusIO:
         "tx_frames",
     )
 
-    def __init__(self, bus: can.BusABC, echo: EchoFilter) -> None:
+    def __init__(
+        self, bus: can.BusABC, echo: EchoFilter, recorder: FrameRecorder | None = None
+    ) -> None:
         self._bus = bus
         self._echo = echo
+        self._recorder = recorder
         self.down = False
         self.bus_errors = 0
         self.error_frames = 0
@@ -113,8 +118,20 @@ class BusIO:
             self._error_frames_logged_at = now
             log.warning("CAN error frames received: %d so far", self.error_frames)
 
-    def send(self, frames: list[CanFrame]) -> bool:
-        """Send ``frames`` in order; False (logged once per outage) if the bus refused."""
+    def send(self, frames: list[CanFrame], t_s: float = 0.0) -> bool:
+        """Send ``frames`` in order; False (logged once per outage) if the bus refused.
+
+        With a recorder, every frame handed to ``send`` is recorded as tx at ``t_s`` (the
+        caller's clock), also when the bus refused it: the log shows what we transmitted.
+        """
+        ok = self._send(frames)
+        rec = self._recorder
+        if rec is not None:
+            for frame in frames:
+                rec.tx(frame.arbitration_id, frame.data, t_s)
+        return ok
+
+    def _send(self, frames: list[CanFrame]) -> bool:
         bus = self._bus
         echo = self._echo
         for frame in frames:

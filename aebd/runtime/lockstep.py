@@ -55,7 +55,7 @@ class BusClockServer:
     ) -> None:
         self.cycle = cycle
         self._db = cycle.db
-        self.io = BusIO(bus, echo if echo is not None else EchoFilter(False))
+        self.io = BusIO(bus, echo if echo is not None else EchoFilter(False), recorder)
         self._recorder = recorder
         n = status_period_cycles or cycle.config.runtime.status_period_cycles
         self._status_every = max(1, int(n))
@@ -112,8 +112,7 @@ class BusClockServer:
         last = self.last_tick
         if last is not None and k == last:
             self.repeats_answered += 1
-            self.io.send(self._last_frames)
-            self._record_tx(self._last_frames, self.last_now_s or 0.0)
+            self.io.send(self._last_frames, self.last_now_s or 0.0)
             return True
         if last is not None and k < last:
             self.restarts += 1
@@ -138,8 +137,7 @@ class BusClockServer:
         self._pending.clear()
         send_status = k % STATUS_TICK_MODULO == 0 or k % self._status_every == 0
         frames = cycle.run(now_s, send_status)
-        self.io.send(frames)
-        self._record_tx(frames, now_s)
+        self.io.send(frames, now_s)
         self.last_tick = k
         self.last_now_s = now_s
         self._last_frames = frames
@@ -149,17 +147,10 @@ class BusClockServer:
                 log.log(event.severity, "%s (tick %d)", event.line(), k)
         return frames
 
-    def _record_tx(self, frames: list[CanFrame], now_s: float) -> None:
-        rec = self._recorder
-        if rec is not None:
-            for frame in frames:
-                rec.tx(frame.arbitration_id, frame.data, now_s)
-
     def shutdown(self) -> None:
         """Send the last words: zero command and status (not an answer to any tick)."""
         frames = self.cycle.shutdown_frames()
-        self.io.send(frames)
-        self._record_tx(frames, self.last_now_s or 0.0)
+        self.io.send(frames, self.last_now_s or 0.0)
 
     def serve(
         self,

@@ -61,7 +61,7 @@ class MonotonicLoop:
     ) -> None:
         cfg = cycle.config
         self.cycle = cycle
-        self.io = BusIO(bus, echo if echo is not None else EchoFilter(False))
+        self.io = BusIO(bus, echo if echo is not None else EchoFilter(False), recorder)
         self._recorder = recorder
         self.period_ns = period_ns or round(cfg.controller.algorithm.control_period_s * 1e9)
         self.spin_margin_ns = (
@@ -116,11 +116,7 @@ class MonotonicLoop:
         cycle = self.cycle
         cycle.overruns = self.overruns
         frames = cycle.run(now_s, self.cycles % self._status_every == 0)
-        self.io.send(frames)
-        rec = self._recorder
-        if rec is not None:
-            for frame in frames:
-                rec.tx(frame.arbitration_id, frame.data, now_s)
+        self.io.send(frames, now_s)
         self.last_now_s = now_s
         self.cycles += 1
         if cycle.has_events:
@@ -155,9 +151,4 @@ class MonotonicLoop:
     def shutdown(self) -> None:
         """Zero command (BRAKE_REQ_ACTIVE 0, mode NONE) and a last status."""
         frames = self.cycle.shutdown_frames()
-        self.io.send(frames)
-        rec = self._recorder
-        if rec is not None:
-            now_s = self.now_s(time.monotonic_ns())
-            for frame in frames:
-                rec.tx(frame.arbitration_id, frame.data, now_s)
+        self.io.send(frames, self.now_s(time.monotonic_ns()))

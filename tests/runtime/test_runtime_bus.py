@@ -239,3 +239,31 @@ def test_python_can_stays_quiet_while_a_bus_fails_to_open(
     assert "vcan9" in str(err.value) and "No such device" in str(err.value)
     assert not [r for r in caplog.records if r.name.startswith("can")]
     assert logging.getLogger("can").level == logging.NOTSET
+
+
+class _ListRecorder:
+    def __init__(self) -> None:
+        self.tx_records: list[tuple[int, bytes, float]] = []
+
+    def rx(self, arbitration_id: int, data: bytes, t_s: float) -> None:
+        raise AssertionError("send records tx only")
+
+    def tx(self, arbitration_id: int, data: bytes, t_s: float) -> None:
+        self.tx_records.append((arbitration_id, data, t_s))
+
+
+def test_send_records_every_frame_as_tx_at_the_callers_time() -> None:
+    """Sent or refused by the bus, every frame handed to send is in the log (what we sent)."""
+    bus = _FlakyBus()
+    rec = _ListRecorder()
+    io = BusIO(bus, EchoFilter(False), rec)  # type: ignore[arg-type]
+    frames = [CanFrame(0x200, bytes(8)), CanFrame(0x210, bytes([1] * 8))]
+    assert io.send(frames, 1.25) is True
+    bus.broken = True
+    assert io.send(frames[:1], 1.5) is False
+    assert rec.tx_records == [
+        (0x200, bytes(8), 1.25),
+        (0x210, bytes([1] * 8), 1.25),
+        (0x200, bytes(8), 1.5),
+    ]
+    bus.shutdown()
