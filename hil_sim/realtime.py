@@ -15,7 +15,7 @@ import can
 
 from aebd.logs import Recorder
 from hil_sim.lockstep import ControllerTimeoutError
-from hil_sim.runlog import ControllerFrames, RunLog
+from hil_sim.runlog import BRAKE_CMD_ID, STATUS_ID, ControllerFrames, RunLog
 from hil_sim.scenario import TICK_S
 from hil_sim.simulation import Simulation
 
@@ -27,7 +27,7 @@ def wait_for_controller(bus: can.BusABC, timeout_s: float) -> bool:
     end = time.monotonic() + timeout_s
     while (left := end - time.monotonic()) > 0.0:
         msg = bus.recv(timeout=min(left, 0.1))
-        if msg is not None and msg.arbitration_id in (0x200, 0x210):
+        if msg is not None and msg.arbitration_id in (BRAKE_CMD_ID, STATUS_ID):
             return True
     return False
 

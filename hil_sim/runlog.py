@@ -6,9 +6,10 @@ import hashlib
 from dataclasses import dataclass, field
 
 from aebd.codec import AebBrakeCmd, AebDatabase, AebStatus, DecodeStatus, decode
+from aebd.codec.icd import FRAME_IDS
 
-BRAKE_CMD_ID = 0x200
-STATUS_ID = 0x210
+BRAKE_CMD_ID = FRAME_IDS["AEB_BRAKE_CMD"]
+STATUS_ID = FRAME_IDS["AEB_STATUS"]
 
 
 @dataclass(slots=True)

@@ -15,12 +15,12 @@ from aebd.logs import Recorder
 from hil_sim.lockstep import DEFAULT_OPTIONS, LockstepOptions, run_lockstep
 from hil_sim.realtime import run_realtime
 from hil_sim.report import build_report
-from hil_sim.runlog import RunLog
+from hil_sim.runlog import BRAKE_CMD_ID, STATUS_ID, RunLog
 from hil_sim.scenario import Scenario
 from hil_sim.simulation import Simulation
 
 Mode = Literal["lockstep", "realtime"]
-RECEIVE_IDS = (0x200, 0x210)
+RECEIVE_IDS = (BRAKE_CMD_ID, STATUS_ID)
 
 
 @dataclass(slots=True)

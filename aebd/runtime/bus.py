@@ -17,13 +17,18 @@ from typing import Any
 
 import can
 
+from aebd.codec.icd import FRAME_IDS
+
 #: Identifiers aebd consumes (ICD): RADAR_LEAD, WHEEL_SPEEDS, EGO_MOTION, POWERTRAIN,
 #: DRIVER_INPUT.
-AEBD_INPUT_IDS: tuple[int, ...] = (0x120, 0x130, 0x140, 0x150, 0x160)
+AEBD_INPUT_IDS: tuple[int, ...] = tuple(
+    FRAME_IDS[name]
+    for name in ("RADAR_LEAD", "WHEEL_SPEEDS", "EGO_MOTION", "POWERTRAIN", "DRIVER_INPUT")
+)
 #: Identifiers aebd transmits (AEB_BRAKE_CMD, AEB_STATUS); received to detect impersonation.
-AEBD_OUTPUT_IDS: tuple[int, ...] = (0x200, 0x210)
+AEBD_OUTPUT_IDS: tuple[int, ...] = (FRAME_IDS["AEB_BRAKE_CMD"], FRAME_IDS["AEB_STATUS"])
 #: SIM_CLOCK (lockstep only).
-SIM_CLOCK_ID = 0x7F0
+SIM_CLOCK_ID = FRAME_IDS["SIM_CLOCK"]
 #: Everything the daemon listens to.
 AEBD_RECEIVE_IDS: tuple[int, ...] = (*AEBD_INPUT_IDS, *AEBD_OUTPUT_IDS, SIM_CLOCK_ID)
 
