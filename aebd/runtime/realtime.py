@@ -43,6 +43,11 @@ def epoch_offset_us(clock_ns: Callable[[], int] = time.monotonic_ns) -> int:
     return time.time_ns() // 1000 - clock_ns() // 1000
 
 
+#: Frames handed to the cycle per 2 ms cycle at most: the ICD traffic is about 5 per cycle,
+#: so this leaves room to catch up after a late cycle but bounds the time spent draining.
+MAX_FRAMES_PER_CYCLE = 64
+
+
 class MonotonicLoop:
     """The 500 Hz real-time loop; see the module docstring."""
 
@@ -74,6 +79,7 @@ class MonotonicLoop:
         self.cycles = 0
         self.overruns = 0
         self.sim_clock_ignored = 0
+        self.drain_capped = 0  # cycles that left frames on the bus (MAX_FRAMES_PER_CYCLE)
         self.last_now_s = 0.0
 
     def now_s(self, t_ns: int) -> float:
@@ -88,10 +94,18 @@ class MonotonicLoop:
             pass
 
     def _drain(self) -> None:
+        """Hand the frames waiting on the bus to the cycle, at most MAX_FRAMES_PER_CYCLE.
+
+        Without the budget a bus that delivers frames faster than they are decoded (a
+        babbling node, a flood, a slow host) would keep the loop draining and never run the
+        control cycle. What is left waits for the next cycle (or is dropped by the kernel's
+        receive queue, which the counters then show as errors: FAULT, not silence).
+        """
         io = self.io
         cycle = self.cycle
         rec = self._recorder
         clock = time.monotonic_ns
+        budget = MAX_FRAMES_PER_CYCLE
         msg = io.recv(0.0)
         while msg is not None:
             t_s = self.now_s(clock())
@@ -102,6 +116,17 @@ class MonotonicLoop:
                 cycle.on_frame(msg.arbitration_id, data, t_s)
                 if rec is not None:
                     rec.rx(msg.arbitration_id, data, t_s)
+            budget -= 1
+            if budget == 0:
+                self.drain_capped += 1
+                if self.drain_capped % 1000 == 1:
+                    log.warning(
+                        "more than %d frames waiting in one cycle (%d such cycles): the rest "
+                        "waits for the next cycle",
+                        MAX_FRAMES_PER_CYCLE,
+                        self.drain_capped,
+                    )
+                return
             msg = io.recv(0.0)
 
     def run_once(self, deadline_ns: int) -> int:

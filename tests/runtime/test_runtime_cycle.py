@@ -241,3 +241,25 @@ def test_reconfigure_takes_controller_params_and_flags_restart_only_settings() -
     assert len(notes) == 2 and all("restart" in n for n in notes)
     assert cycle.config.inputs == InputsConfig()  # the monitor keeps its radar period
     assert cycle.monitor.timeout_s(RadarLead) == 0.02
+
+
+def test_a_flooded_bus_cannot_starve_the_control_cycle() -> None:
+    """A bus that never runs dry (a babbling node): each cycle still runs and sends its
+    command after at most MAX_FRAMES_PER_CYCLE frames; the rest waits."""
+    from aebd.runtime.realtime import MAX_FRAMES_PER_CYCLE
+
+    loop, bus, peer = _loop_on_virtual_bus()
+    try:
+        frame = Encoder(DB).encode(RadarLead(False, 0.0, 0.0, 0.0))
+        for _ in range(3 * MAX_FRAMES_PER_CYCLE):
+            peer.send(can.Message(arbitration_id=frame.arbitration_id, data=frame.data))
+        loop.run_once(time.monotonic_ns())
+        assert loop.cycle.counters().frames_in == MAX_FRAMES_PER_CYCLE
+        assert loop.drain_capped == 1
+        cmd = peer.recv(1.0)
+        assert cmd is not None and cmd.arbitration_id == 0x200  # the cycle ran
+        loop.run_once(time.monotonic_ns())
+        assert loop.cycle.counters().frames_in == 2 * MAX_FRAMES_PER_CYCLE
+    finally:
+        bus.shutdown()
+        peer.shutdown()
