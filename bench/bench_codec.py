@@ -13,6 +13,7 @@ import statistics
 import time
 from collections.abc import Callable
 
+from aebd import native
 from aebd.codec import (
     AebBrakeCmd,
     AebStatus,
@@ -60,6 +61,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--n", type=int, default=20000, help="calls per figure")
     n = parser.parse_args().n
+    print(native.describe())
 
     db = load_database()
     enc = Encoder(db)

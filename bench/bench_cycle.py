@@ -23,6 +23,7 @@ from typing import Any
 
 import can
 
+from aebd import native
 from aebd.codec import (
     AebDatabase,
     CanFrame,
@@ -82,6 +83,7 @@ def main(argv: list[str] | None = None) -> int:
         help="run under SCHED_FIFO at PRIO (needs privileges; 0: no)",
     )
     args = ap.parse_args(argv)
+    print(native.describe())
     if args.fifo:
         warning = set_fifo_priority(args.fifo)
         print(warning or f"SCHED_FIFO priority {args.fifo}")

@@ -35,6 +35,7 @@ import time
 
 import can
 
+from aebd import native
 from aebd.codec import (
     AebStatus,
     DriverInput,
@@ -75,6 +76,7 @@ def main(argv: list[str] | None = None) -> int:
         help="SCHED_FIFO priority for this (sensor) process (0: none)",
     )
     args = ap.parse_args(argv)
+    print(native.describe())
     if args.fifo:
         print(set_fifo_priority(args.fifo) or f"sensor process SCHED_FIFO {args.fifo}")
     db = load_database()

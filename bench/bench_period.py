@@ -28,6 +28,7 @@ from array import array
 
 import can
 
+from aebd import native
 from aebd.codec import (
     DriverInput,
     EgoMotion,
@@ -65,6 +66,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--gc-freeze", action="store_true", help="as [runtime] gc_freeze")
     ap.add_argument("--no-traffic", action="store_true", help="no sensor frames")
     args = ap.parse_args(argv)
+    print(native.describe())
     logging.getLogger("aebd").setLevel(logging.ERROR)  # figures below, not log lines
 
     db = load_database()

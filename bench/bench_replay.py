@@ -29,6 +29,7 @@ from pathlib import Path
 
 import can
 
+from aebd import native
 from aebd.codec import AebDatabase, CanFrame, load_database
 from aebd.config import AebdConfig
 from aebd.logs import (
@@ -170,6 +171,7 @@ def main() -> int:
     parser.add_argument("--log", type=Path, default=None, help="replay this log instead")
     parser.add_argument("--profile", action="store_true", help="print the top functions")
     args = parser.parse_args()
+    print(native.describe())
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
         log = args.log

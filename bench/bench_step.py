@@ -18,6 +18,7 @@ import math
 import statistics
 import time
 
+from aebd import native
 from aebd.core import ControllerParams, Inputs, initial_state, step
 
 
@@ -101,6 +102,7 @@ def main() -> None:
     parser.add_argument("--cycles", type=int, default=50000)
     parser.add_argument("--no-gc", action="store_true", help="disable the cyclic GC while timing")
     args = parser.parse_args()
+    print(native.describe())
     if args.no_gc:
         gc.disable()
     plain, replan = run(args.cycles)

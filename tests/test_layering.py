@@ -73,7 +73,6 @@ def test_hil_sim_never_imports_the_controller() -> None:
     if not _sources("hil_sim"):
         pytest.skip("hil_sim has no sources yet")
     forbidden_in_aebd = (
-        "aebd.core.step",
         "aebd.core.machine",
         "aebd.core.recovery",
         "aebd.runtime.cycle",

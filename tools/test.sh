@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Set up, then run every check: ruff (lint), mypy (strict), pytest (all tests, the
-# closed-loop and the real-kernel vcan bench included). Fails if any of them fails.
+# closed-loop and the real-kernel vcan bench included) on the compiled build, then the unit
+# tests and golden logs again in pure Python. Fails if any of them fails.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 bash tools/setup.sh || exit 1
@@ -19,9 +20,14 @@ echo "== ruff format --check"
 .venv/bin/ruff format --check . || status=1
 echo "== mypy"
 .venv/bin/mypy || status=1
-echo "== pytest"
+echo "== pytest ($(.venv/bin/python -c 'import aebd.native as n; print("%s: %s" % n.mode())'))"
 .venv/bin/python -m pytest "$@"
 rc=$?
 if [ $rc -ne 0 ]; then status=1; fi
+if [ $# -eq 0 ] && .venv/bin/python -c 'import aebd.native as n, sys; sys.exit(n.mode()[0] != "compiled")'; then
+    # The same code uncompiled: the unit tests and the golden logs (bit for bit) once more.
+    echo "== pytest, pure Python (AEBD_PURE=1): codec, core, runtime, logs"
+    AEBD_PURE=1 .venv/bin/python -m pytest -q -m "not slow" tests/codec tests/core tests/runtime tests/logs tests/test_layering.py || status=1
+fi
 if [ $status -ne 0 ]; then echo "FAILED (ruff, mypy or pytest)"; fi
 exit $status

@@ -18,6 +18,8 @@ from .messages import (
     RadarLead,
     SimClock,
     WheelSpeeds,
+    message_name,
+    signal_names,
 )
 from .monitor import MessageStats, RxMonitor, RxStats
 
@@ -47,4 +49,6 @@ __all__ = [
     "default_dbc_path",
     "e2e_crc",
     "load_database",
+    "message_name",
+    "signal_names",
 ]

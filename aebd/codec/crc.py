@@ -1,17 +1,53 @@
 """End-to-end CRC of the ICD: CRC-8/SAE-J1850 over the id (low byte, high byte) and bytes 1..7.
 
 CRC-8/SAE-J1850: polynomial 0x1D, init 0xFF, final xor 0xFF, no reflection (check value 0x4B
-for ``b"123456789"``). Computed by the maintained ``anycrc`` library.
+for ``b"123456789"``).
+
+Two implementations of the one function, picked at import: interpreted, the maintained
+``anycrc`` library (C, one call per frame); compiled by mypyc (docs/performance.md), the
+256-entry table below, whose loop mypyc turns into native code that is several times
+faster than the call into ``anycrc``. Tests check both against independent references.
 """
 
 from __future__ import annotations
 
+from typing import Final
+
 import anycrc
 
 _MODEL = anycrc.Model("CRC8-SAE-J1850")
+_POLY = 0x1D
 
-#: ``crc8_sae_j1850(data) -> int``: the bare CRC over ``data``.
-crc8_sae_j1850 = _MODEL.calc
+
+def _table() -> bytes:
+    out = bytearray(256)
+    for n in range(256):
+        crc = n
+        for _ in range(8):
+            crc = ((crc << 1) ^ _POLY) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
+        out[n] = crc
+    return bytes(out)
+
+
+_TABLE: Final = _table()
+
+#: True when this module runs as mypyc-compiled native code.
+COMPILED: Final = not __file__.endswith((".py", ".pyc"))
+
+
+def crc8_table(data: bytes) -> int:
+    """CRC-8/SAE-J1850 of ``data`` by table lookup (the compiled path)."""
+    crc = 0xFF
+    for byte in data:
+        crc = _TABLE[crc ^ byte]
+    return crc ^ 0xFF
+
+
+def crc8_sae_j1850(data: bytes) -> int:
+    """CRC-8/SAE-J1850 of ``data``: the table when compiled, else ``anycrc``."""
+    if COMPILED:
+        return crc8_table(data)
+    return int(_MODEL.calc(data))
 
 
 def id_prefix(arbitration_id: int) -> bytes:
@@ -21,4 +57,4 @@ def id_prefix(arbitration_id: int) -> bytes:
 
 def e2e_crc(arbitration_id: int, data: bytes | bytearray | memoryview) -> int:
     """The CRC byte the ICD requires for a frame with this id and payload (byte 0 ignored)."""
-    return int(_MODEL.calc(id_prefix(arbitration_id) + bytes(data[1:8])))
+    return crc8_sae_j1850(id_prefix(arbitration_id) + bytes(data[1:8]))

@@ -26,7 +26,7 @@ import aebd
 from . import icd
 from .crc import id_prefix
 from .errors import CodecError
-from .messages import ALL_MESSAGES, Message
+from .messages import ALL_MESSAGES, Message, message_name, signal_names
 
 FieldKind = Literal["bool", "int", "float"]
 
@@ -120,7 +120,7 @@ def load_database(dbc_path: str | Path | None = None) -> AebDatabase:
 
 
 def _message_table(dbc: Any, cls: type[Message], problems: list[str]) -> MessageTable | None:
-    name = cls.MESSAGE
+    name = message_name(cls)
     try:
         msg = dbc.get_message_by_name(name)
     except KeyError:
@@ -142,13 +142,15 @@ def _message_table(dbc: Any, cls: type[Message], problems: list[str]) -> Message
     else:
         problems.extend(f"{name} must not have {n}" for n in ("CRC", "COUNTER") if n in signals)
     sig_tables = []
+    names = signal_names(cls)
     for f in fields(cls):  # dataclass field order: the decoder builds cls(*values)
-        field_name, signal_name = f.name, cls.SIGNALS[f.name]
+        field_name, signal_name = f.name, names[f.name]
         sig = signals.get(signal_name)
         if sig is None:
             problems.append(f"signal {name}.{signal_name} missing")
             continue
-        table = _signal_table(name, field_name, str(f.type), sig, problems)
+        kind = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
+        table = _signal_table(name, field_name, kind, sig, problems)
         if table is not None:
             sig_tables.append(table)
     if len(problems) != n_before:

@@ -33,7 +33,7 @@ class DecodeStatus(Enum):
     IMPERSONATION = "impersonation"  # one of our own ids, which we did not send
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, init=False)
 class DecodeResult:
     """``message`` is set only when ``status`` is OK; ``counter`` when the CRC was good."""
 
@@ -42,19 +42,28 @@ class DecodeResult:
     counter: int | None
     detail: str = ""
 
+    def __init__(
+        self, status: DecodeStatus, message: Message | None, counter: int | None, detail: str = ""
+    ) -> None:
+        object.__setattr__(self, "status", status)
+        object.__setattr__(self, "message", message)
+        object.__setattr__(self, "counter", counter)
+        object.__setattr__(self, "detail", detail)
+
 
 _OK = DecodeStatus.OK
 _UNKNOWN = DecodeResult(DecodeStatus.UNKNOWN_ID, None, None, "unknown frame id")
 
 
-def decode(
-    db: AebDatabase, arbitration_id: int, data: bytes | bytearray | memoryview
-) -> DecodeResult:
-    """Decode one frame; see the module docstring for the checks. Never raises."""
-    try:
-        table = db.by_id.get(arbitration_id)
-    except TypeError:  # unhashable id
+def decode(db: AebDatabase, arbitration_id: object, data: object) -> DecodeResult:
+    """Decode one frame; see the module docstring for the checks. Never raises.
+
+    ``arbitration_id`` and ``data`` are ``object``: whatever a bus hands over is answered
+    with a status (an id that is not an int is UNKNOWN_ID, data that is not bytes-like
+    BAD_DLC), also when this module is compiled and checks argument types itself."""
+    if not isinstance(arbitration_id, int):
         return _UNKNOWN
+    table = db.by_id.get(arbitration_id)
     if table is None:
         return _UNKNOWN
     if type(data) is not bytes:

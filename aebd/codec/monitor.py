@@ -40,7 +40,7 @@ from . import icd
 from .database import AebDatabase
 from .decoder import DecodeResult, DecodeStatus, decode, decode_table
 from .errors import CodecError
-from .messages import Message
+from .messages import Message, message_name
 
 M = TypeVar("M", bound=Message)
 
@@ -83,7 +83,7 @@ class RxStats:
     impersonation_frames: int
 
     def of(self, message: str | type[Message]) -> MessageStats:
-        name = message if isinstance(message, str) else message.MESSAGE
+        name = message if isinstance(message, str) else message_name(message)
         for m in self.messages:
             if m.name == name:
                 return m
@@ -172,14 +172,12 @@ class RxMonitor:
         """How long ``cls`` may go without an accepted frame before it is stale."""
         return self._track(cls).timeout_s
 
-    def on_frame(
-        self, arbitration_id: int, data: bytes | bytearray | memoryview, now_s: float
-    ) -> DecodeResult:
-        """Check one received frame and do the bookkeeping. Never raises."""
-        try:
-            track = self._tracks.get(arbitration_id)
-        except TypeError:  # unhashable id
-            track = None
+    def on_frame(self, arbitration_id: object, data: object, now_s: float) -> DecodeResult:
+        """Check one received frame and do the bookkeeping. Never raises (``object``
+        arguments: see :func:`aebd.codec.decode`)."""
+        if not isinstance(arbitration_id, int):
+            return self._other(arbitration_id, data, now_s)
+        track = self._tracks.get(arbitration_id)
         if track is None:
             return self._other(arbitration_id, data, now_s)
         table = self._db.by_id[arbitration_id]
@@ -230,9 +228,7 @@ class RxMonitor:
         track.error()
         return res
 
-    def _other(
-        self, arbitration_id: int, data: bytes | bytearray | memoryview, now_s: float
-    ) -> DecodeResult:
+    def _other(self, arbitration_id: object, data: object, now_s: float) -> DecodeResult:
         if isinstance(arbitration_id, int) and arbitration_id in self._own_tx:
             self._impersonation_frames += 1
             self._last_impersonation_s = now_s

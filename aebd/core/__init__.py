@@ -3,6 +3,7 @@
 Pure functions of (params, state, inputs, now_s); no clock, bus or logging here.
 """
 
+from aebd.core.machine import step
 from aebd.core.params import (
     AlgorithmParams,
     ControllerParams,
@@ -10,7 +11,7 @@ from aebd.core.params import (
     TyreParams,
     VehicleParams,
 )
-from aebd.core.step import ControllerState, initial_state, step
+from aebd.core.state import ControllerState, initial_state
 from aebd.core.ttc import ttc_star, ttc_star_stop_aware
 from aebd.core.types import FAULT_STATE_MASK, AebMode, AebState, FaultFlags, Inputs, Outputs
 

@@ -20,7 +20,7 @@ from aebd.core.lead import LeadExtrapolation
 from aebd.core.profiles import Cubic
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, init=False)
 class EgoPlan:
     """The plan on its grid ``tau_s[0] = 0 .. tau_s[-1] = T`` (all tuples of equal length)."""
 
@@ -32,6 +32,26 @@ class EgoPlan:
     lead_accel_mps2: tuple[float, ...]
     ego_speed_mps: tuple[float, ...]
     ego_accel_mps2: tuple[float, ...]
+
+    def __init__(
+        self,
+        tau_s: tuple[float, ...],
+        gap_m: tuple[float, ...],
+        rel_speed_mps: tuple[float, ...],
+        rel_accel_mps2: tuple[float, ...],
+        lead_speed_mps: tuple[float, ...],
+        lead_accel_mps2: tuple[float, ...],
+        ego_speed_mps: tuple[float, ...],
+        ego_accel_mps2: tuple[float, ...],
+    ) -> None:
+        object.__setattr__(self, "tau_s", tau_s)
+        object.__setattr__(self, "gap_m", gap_m)
+        object.__setattr__(self, "rel_speed_mps", rel_speed_mps)
+        object.__setattr__(self, "rel_accel_mps2", rel_accel_mps2)
+        object.__setattr__(self, "lead_speed_mps", lead_speed_mps)
+        object.__setattr__(self, "lead_accel_mps2", lead_accel_mps2)
+        object.__setattr__(self, "ego_speed_mps", ego_speed_mps)
+        object.__setattr__(self, "ego_accel_mps2", ego_accel_mps2)
 
 
 #: Relative deceleration used where the TTC profile is unreachable, as a multiple of the

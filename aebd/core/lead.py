@@ -25,12 +25,18 @@ MAX_LEAD_SAMPLES = 256
 MAX_FIT_SAMPLES = 32
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, init=False)
 class LeadHistory:
     """Sample times (s, caller clock) and lead absolute accelerations (m/s^2), oldest first."""
 
     times_s: tuple[float, ...] = ()
     accels_mps2: tuple[float, ...] = ()
+
+    def __init__(
+        self, times_s: tuple[float, ...] = (), accels_mps2: tuple[float, ...] = ()
+    ) -> None:
+        object.__setattr__(self, "times_s", times_s)
+        object.__setattr__(self, "accels_mps2", accels_mps2)
 
 
 EMPTY_HISTORY = LeadHistory()
@@ -53,7 +59,7 @@ def add_sample(
     return LeadHistory((*times, time_s), (*history.accels_mps2, accel_mps2))
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, init=False)
 class LeadExtrapolation:
     """``a_L(tau) = clamp(b0 + b1 tau + b2 tau^2)``, tau from the plan start (s)."""
 
@@ -62,6 +68,15 @@ class LeadExtrapolation:
     b2: float
     accel_min_mps2: float
     accel_max_mps2: float
+
+    def __init__(
+        self, b0: float, b1: float, b2: float, accel_min_mps2: float, accel_max_mps2: float
+    ) -> None:
+        object.__setattr__(self, "b0", b0)
+        object.__setattr__(self, "b1", b1)
+        object.__setattr__(self, "b2", b2)
+        object.__setattr__(self, "accel_min_mps2", accel_min_mps2)
+        object.__setattr__(self, "accel_max_mps2", accel_max_mps2)
 
     def accel_mps2(self, tau_s: float) -> float:
         a = self.b0 + tau_s * (self.b1 + tau_s * self.b2)

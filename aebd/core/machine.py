@@ -146,6 +146,7 @@ def _new_plan(
         alg.lead_accel_min_mps2,
         alg.lead_accel_max_mps2,
         inputs.ego_accel_mps2 + inputs.rel_accel_mps2,
+        bounded=alg.bounded_lead_fit,
     )
     plan = plan_recovery(
         params,

@@ -158,6 +158,7 @@ class AlgorithmParams:
     lead_accel_max_mps2: float = 5.0
     ttc_max_s: float = 25.5  # TTC* reported as at least this means "no collision predicted"
     stop_aware_ttc: bool = False
+    bounded_lead_fit: bool = True  # False: the paper's literal extrapolation (docs/algorithm.md)
     pressure_profile: PressureProfile = "cubic"  # "step": the paper's stiff baseline
     accel_pedal_override_pct: float = 90.0  # kick-down that inhibits AEB
     ego_solver_steps: int = 24  # fixed RK4 steps over the recovery window (even: Simpson)

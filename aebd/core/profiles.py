@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, init=False)
 class Cubic:
     """``c0 + c1 tau + c2 tau^2 + c3 tau^3`` on ``0 <= tau <= duration_s``."""
 
@@ -20,6 +20,13 @@ class Cubic:
     c2: float
     c3: float
     duration_s: float
+
+    def __init__(self, c0: float, c1: float, c2: float, c3: float, duration_s: float) -> None:
+        object.__setattr__(self, "c0", c0)
+        object.__setattr__(self, "c1", c1)
+        object.__setattr__(self, "c2", c2)
+        object.__setattr__(self, "c3", c3)
+        object.__setattr__(self, "duration_s", duration_s)
 
     def value(self, tau_s: float) -> float:
         return self.c0 + tau_s * (self.c1 + tau_s * (self.c2 + tau_s * self.c3))

@@ -26,7 +26,7 @@ from aebd.physics.loads import axle_loads_n, drag_force_n, grade_angle_rad
 from aebd.physics.tyre import slip_for_braking_force
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, init=False)
 class RecoveryPlan:
     """One recovery plan: ``pressure`` is the desired actual pressure P(tau) in MPa."""
 
@@ -37,14 +37,35 @@ class RecoveryPlan:
     tyre_saturated: bool  # the planned force per wheel reached the tyre's peak
     pressure_clamped: bool  # the profile leaves [0, max_pressure]: impulse not met exactly
 
+    def __init__(
+        self,
+        t0_s: float,
+        pressure: Cubic,
+        ttc: Cubic,
+        impulse_nms: float,
+        tyre_saturated: bool,
+        pressure_clamped: bool,
+    ) -> None:
+        object.__setattr__(self, "t0_s", t0_s)
+        object.__setattr__(self, "pressure", pressure)
+        object.__setattr__(self, "ttc", ttc)
+        object.__setattr__(self, "impulse_nms", impulse_nms)
+        object.__setattr__(self, "tyre_saturated", tyre_saturated)
+        object.__setattr__(self, "pressure_clamped", pressure_clamped)
 
-@dataclass(frozen=True, slots=True)
+
+@dataclass(frozen=True, slots=True, init=False)
 class WheelEnd:
     """Wheel angular speeds (rad/s) the plan gives at one instant, per axle."""
 
     front_radps: float
     rear_radps: float
     saturated: bool
+
+    def __init__(self, front_radps: float, rear_radps: float, saturated: bool) -> None:
+        object.__setattr__(self, "front_radps", front_radps)
+        object.__setattr__(self, "rear_radps", rear_radps)
+        object.__setattr__(self, "saturated", saturated)
 
 
 def clamp_ttc_slope(ttc_now_s: float, slope: float, params: ControllerParams) -> float:

@@ -12,7 +12,7 @@ from aebd.core.recovery import RecoveryPlan
 from aebd.core.types import AebMode, AebState
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, init=False)
 class ControllerState:
     """Everything :func:`aebd.core.step` remembers from one cycle to the next.
 
@@ -43,6 +43,42 @@ class ControllerState:
     ramp_t0_s: float
     fcw: bool
     fcw_since_s: float
+
+    def __init__(
+        self,
+        state: AebState,
+        reason: str,
+        mode: AebMode,
+        last_now_s: float,
+        ttc_s: float,
+        ttc_time_s: float,
+        ttc_prev_s: float,
+        ttc_prev_time_s: float,
+        lead_history: LeadHistory,
+        pressure_1_mpa: float,
+        pressure_2_mpa: float,
+        plan: RecoveryPlan | None,
+        ramp: Cubic | None,
+        ramp_t0_s: float,
+        fcw: bool,
+        fcw_since_s: float,
+    ) -> None:
+        object.__setattr__(self, "state", state)
+        object.__setattr__(self, "reason", reason)
+        object.__setattr__(self, "mode", mode)
+        object.__setattr__(self, "last_now_s", last_now_s)
+        object.__setattr__(self, "ttc_s", ttc_s)
+        object.__setattr__(self, "ttc_time_s", ttc_time_s)
+        object.__setattr__(self, "ttc_prev_s", ttc_prev_s)
+        object.__setattr__(self, "ttc_prev_time_s", ttc_prev_time_s)
+        object.__setattr__(self, "lead_history", lead_history)
+        object.__setattr__(self, "pressure_1_mpa", pressure_1_mpa)
+        object.__setattr__(self, "pressure_2_mpa", pressure_2_mpa)
+        object.__setattr__(self, "plan", plan)
+        object.__setattr__(self, "ramp", ramp)
+        object.__setattr__(self, "ramp_t0_s", ramp_t0_s)
+        object.__setattr__(self, "fcw", fcw)
+        object.__setattr__(self, "fcw_since_s", fcw_since_s)
 
 
 def initial_state(params: ControllerParams) -> ControllerState:

@@ -55,7 +55,7 @@ FAULT_STATE_MASK = (
 )
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, init=False)
 class Inputs:
     """Decoded, validated sensor values for one control cycle (latest valid of each message).
 
@@ -81,8 +81,42 @@ class Inputs:
     aeb_switch_on: bool
     fault_flags: int = 0
 
+    def __init__(
+        self,
+        lead_valid: bool,
+        gap_m: float,
+        rel_speed_mps: float,
+        rel_accel_mps2: float,
+        lead_sample_time_s: float,
+        ego_speed_mps: float,
+        ego_accel_mps2: float,
+        brake_pressure_mpa: float,
+        road_grade_pct: float,
+        wheel_speeds_radps: tuple[float, float, float, float],
+        drive_torque_nm: float,
+        accel_pedal_pct: float,
+        brake_pedal: bool,
+        aeb_switch_on: bool,
+        fault_flags: int = 0,
+    ) -> None:
+        object.__setattr__(self, "lead_valid", lead_valid)
+        object.__setattr__(self, "gap_m", gap_m)
+        object.__setattr__(self, "rel_speed_mps", rel_speed_mps)
+        object.__setattr__(self, "rel_accel_mps2", rel_accel_mps2)
+        object.__setattr__(self, "lead_sample_time_s", lead_sample_time_s)
+        object.__setattr__(self, "ego_speed_mps", ego_speed_mps)
+        object.__setattr__(self, "ego_accel_mps2", ego_accel_mps2)
+        object.__setattr__(self, "brake_pressure_mpa", brake_pressure_mpa)
+        object.__setattr__(self, "road_grade_pct", road_grade_pct)
+        object.__setattr__(self, "wheel_speeds_radps", wheel_speeds_radps)
+        object.__setattr__(self, "drive_torque_nm", drive_torque_nm)
+        object.__setattr__(self, "accel_pedal_pct", accel_pedal_pct)
+        object.__setattr__(self, "brake_pedal", brake_pedal)
+        object.__setattr__(self, "aeb_switch_on", aeb_switch_on)
+        object.__setattr__(self, "fault_flags", fault_flags)
 
-@dataclass(frozen=True, slots=True)
+
+@dataclass(frozen=True, slots=True, init=False)
 class Outputs:
     """What one control cycle decides.
 
@@ -98,3 +132,21 @@ class Outputs:
     ttc_star_s: float
     fcw: bool
     reason: str
+
+    def __init__(
+        self,
+        pressure_req_mpa: float,
+        brake_req_active: bool,
+        mode: AebMode,
+        state: AebState,
+        ttc_star_s: float,
+        fcw: bool,
+        reason: str,
+    ) -> None:
+        object.__setattr__(self, "pressure_req_mpa", pressure_req_mpa)
+        object.__setattr__(self, "brake_req_active", brake_req_active)
+        object.__setattr__(self, "mode", mode)
+        object.__setattr__(self, "state", state)
+        object.__setattr__(self, "ttc_star_s", ttc_star_s)
+        object.__setattr__(self, "fcw", fcw)
+        object.__setattr__(self, "reason", reason)

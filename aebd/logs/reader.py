@@ -17,8 +17,9 @@ import gzip
 import math
 from collections import Counter
 from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
-from typing import NamedTuple, TextIO
+from typing import TextIO
 
 import can
 
@@ -32,11 +33,13 @@ MAX_LINE_CHARS = 4096
 _CAN_ERR_FLAG = 0x20000000
 
 
-class LogFrame(NamedTuple):
+@dataclass(frozen=True, slots=True, init=False)
+class LogFrame:
     """One frame of a log. ``line`` is the 1-based line (frame index for .blf);
     ``is_rx`` the direction when the file stores one (python-can's `` R``/`` T``), else None.
 
-    A NamedTuple rather than a dataclass: a log has millions of these and it is immutable.
+    A log has millions of these: the explicit ``__init__`` (``init=False``) is what makes
+    them cheap when mypyc compiles this module (docs/performance.md).
     """
 
     t_s: float
@@ -44,6 +47,15 @@ class LogFrame(NamedTuple):
     data: bytes
     line: int
     is_rx: bool | None
+
+    def __init__(
+        self, t_s: float, arbitration_id: int, data: bytes, line: int, is_rx: bool | None
+    ) -> None:
+        object.__setattr__(self, "t_s", t_s)
+        object.__setattr__(self, "arbitration_id", arbitration_id)
+        object.__setattr__(self, "data", data)
+        object.__setattr__(self, "line", line)
+        object.__setattr__(self, "is_rx", is_rx)
 
 
 def parse_candump_line(text: str, line: int = 0) -> LogFrame | str | None:

@@ -16,21 +16,30 @@ from __future__ import annotations
 
 from collections import Counter, deque
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple
+from typing import Any
 
 #: Pending frames kept per side and message before the oldest is given up as unmatched.
 MAX_PENDING = 64
 
 
-class Where(NamedTuple):
+@dataclass(frozen=True, slots=True, init=False)
+class Where:
     """A position in the replay: the cycle (SIM_TICK in lockstep), its time and log line.
 
-    A NamedTuple (immutable, and cheap to make: there is one per output frame)."""
+    One per output frame: the explicit ``__init__`` keeps it cheap under mypyc."""
 
     cycle: int
     t_s: float
     line: int | None = None
     tick: int | None = None
+
+    def __init__(
+        self, cycle: int, t_s: float, line: int | None = None, tick: int | None = None
+    ) -> None:
+        object.__setattr__(self, "cycle", cycle)
+        object.__setattr__(self, "t_s", t_s)
+        object.__setattr__(self, "line", line)
+        object.__setattr__(self, "tick", tick)
 
     def describe(self) -> str:
         at = f"tick {self.tick}" if self.tick is not None else f"cycle {self.cycle}"

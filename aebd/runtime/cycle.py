@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 from aebd.codec import (
@@ -32,7 +33,7 @@ from aebd.codec import (
     WheelSpeeds,
 )
 from aebd.config import AebdConfig
-from aebd.core import initial_state, step
+from aebd.core import ControllerParams, ControllerState, initial_state, step
 from aebd.core.types import AebMode, AebState, FaultFlags, Inputs, Outputs
 from aebd.runtime.plausibility import PlausibilityFilter, implausibility
 
@@ -109,6 +110,11 @@ class FaultChange:
 
 CycleEvent = StateChange | FaultChange
 
+#: The control core's signature: (params, state, inputs, now_s) -> (state, outputs).
+CoreStep = Callable[
+    [ControllerParams, ControllerState, Inputs, float], tuple[ControllerState, Outputs]
+]
+
 #: Events kept for :meth:`ControlCycle.pop_events` if nobody pops them (replay).
 MAX_PENDING_EVENTS = 1024
 
@@ -134,8 +140,11 @@ _ZERO_CMD = AebBrakeCmd(pressure_req_mpa=0.0, brake_req_active=False, mode=int(A
 class ControlCycle:
     """Glue of monitor, plausibility, core and encoder for one daemon; see module docstring."""
 
-    def __init__(self, config: AebdConfig, db: AebDatabase) -> None:
+    def __init__(self, config: AebdConfig, db: AebDatabase, core_step: CoreStep = step) -> None:
+        """``core_step``: the control core, :func:`aebd.core.step` (a test may give a
+        misbehaving one: the cycle must survive it)."""
         self._db = db
+        self._step = core_step
         self._config = config
         self._params = config.controller
         self._radius_m = config.controller.vehicle.rolling_radius_m
@@ -209,7 +218,7 @@ class ControlCycle:
         inputs = self._inputs(now_s)
         flags = inputs.fault_flags
         try:
-            state, out = step(self._params, self._state, inputs, now_s)
+            state, out = self._step(self._params, self._state, inputs, now_s)
         except Exception as err:
             self._core_errors += 1
             state = self._state

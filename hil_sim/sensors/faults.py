@@ -15,7 +15,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Literal
 
-from aebd.codec import CanFrame, Encoder, Message
+from aebd.codec import CanFrame, Encoder, Message, message_name
 
 FaultKind = Literal["silence", "crc", "frozen_counter", "jump_counter", "value"]
 FAULT_KINDS: tuple[str, ...] = ("silence", "crc", "frozen_counter", "jump_counter", "value")
@@ -43,7 +43,7 @@ class FaultInjector:
     def encode(self, msg: Message, t_s: float) -> CanFrame | None:
         if not self._faults:
             return self._enc.encode(msg)
-        name = msg.MESSAGE
+        name = message_name(type(msg))
         counter: int | None = None
         corrupt = False
         advance = True

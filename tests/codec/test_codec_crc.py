@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from aebd.codec import e2e_crc
-from aebd.codec.crc import crc8_sae_j1850, id_prefix
+from aebd.codec.crc import crc8_sae_j1850, crc8_table, id_prefix
 
 
 def reference_crc8_sae_j1850(data: bytes) -> int:
@@ -24,6 +24,7 @@ def test_check_value() -> None:
     assert reference_crc8_sae_j1850(b"123456789") == 0x4B
     assert Crc8SaeJ1850.calc(b"123456789") == 0x4B
     assert crc8_sae_j1850(b"123456789") == 0x4B
+    assert crc8_table(b"123456789") == 0x4B
 
 
 def test_known_vectors() -> None:
@@ -39,10 +40,11 @@ def test_known_vectors() -> None:
 
 @settings(deadline=None)  # no timing in tests: this machine is noisy
 @given(st.binary(max_size=16))
-def test_anycrc_agrees_with_references(data: bytes) -> None:
+def test_both_implementations_agree_with_references(data: bytes) -> None:
     expected = reference_crc8_sae_j1850(data)
     assert Crc8SaeJ1850.calc(data) == expected
-    assert crc8_sae_j1850(data) == expected
+    assert crc8_sae_j1850(data) == expected  # anycrc interpreted, the table compiled
+    assert crc8_table(data) == expected
 
 
 @settings(deadline=None)  # no timing in tests: this machine is noisy

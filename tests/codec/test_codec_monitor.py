@@ -320,10 +320,16 @@ def test_reset_forgets_everything() -> None:
     assert feed(mon, enc, SENSORS[RadarLead], 0.0) is OK  # new reference, whatever counter
 
 
-@pytest.mark.parametrize("bad", [0.0, -0.002, float("nan"), float("inf"), "fast"])
-def test_bad_periods_are_refused(bad: object) -> None:
+@pytest.mark.parametrize("bad", [0.0, -0.002, float("nan"), float("inf")])
+def test_bad_periods_are_refused(bad: float) -> None:
     with pytest.raises(CodecError, match="radar_period_s"):
-        RxMonitor(DB, radar_period_s=bad)  # type: ignore[arg-type]
+        RxMonitor(DB, radar_period_s=bad)
+
+
+def test_a_period_of_the_wrong_type_is_refused() -> None:
+    # CodecError from the check, or TypeError from a compiled module's own argument check
+    with pytest.raises((CodecError, TypeError), match=r"radar_period_s|float"):
+        RxMonitor(DB, radar_period_s="fast")  # type: ignore[arg-type]
 
 
 @settings(max_examples=300, deadline=None)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 from typing import Any
 
 import pytest
@@ -27,8 +28,11 @@ from aebd.codec import (
     decode,
     e2e_crc,
     load_database,
+    message_name,
+    signal_names,
 )
 from aebd.core.types import AebMode, AebState, FaultFlags
+from aebd.native import is_compiled
 
 DB = load_database()
 DBC = DB.dbc
@@ -56,14 +60,20 @@ RANGES: dict[type[Message], dict[str, tuple[float, float]]] = {
 }
 
 
+def field_kind(f: dataclasses.Field[Any]) -> str:
+    """``"bool"``, ``"int"`` or ``"float"``: a string, or the class itself when compiled."""
+    return f.type if isinstance(f.type, str) else f.type.__name__
+
+
 def messages(cls: type[Message]) -> st.SearchStrategy[Any]:
     kwargs: dict[str, st.SearchStrategy[Any]] = {}
     for f in dataclasses.fields(cls):
-        if f.type == "bool":
+        kind = field_kind(f)
+        if kind == "bool":
             kwargs[f.name] = st.booleans()
         else:
             lo, hi = RANGES[cls][f.name]
-            if f.type == "int":
+            if kind == "int":
                 kwargs[f.name] = st.integers(int(lo), int(hi))
             else:
                 kwargs[f.name] = st.floats(lo, hi, allow_nan=False)
@@ -74,14 +84,14 @@ any_message = st.one_of(*(messages(c) for c in ALL_MESSAGES))
 
 
 def scale_of(cls: type[Message], field: str) -> float:
-    sig = DBC.get_message_by_name(cls.MESSAGE).get_signal_by_name(cls.SIGNALS[field])
+    sig = DBC.get_message_by_name(message_name(cls)).get_signal_by_name(signal_names(cls)[field])
     return float(sig.scale)
 
 
 def assert_close(cls: type[Message], got: Message, want: Message) -> None:
     for f in dataclasses.fields(cls):
         g, w = getattr(got, f.name), getattr(want, f.name)
-        if f.type == "float":
+        if field_kind(f) == "float":
             assert abs(g - w) <= scale_of(cls, f.name) / 2 + 1e-9, (f.name, g, w)
         else:
             assert g == w and type(g) is type(w), (f.name, g, w)
@@ -111,7 +121,7 @@ def test_agrees_with_cantools_both_ways(msg: Message) -> None:
     frame = Encoder(DB).encode(msg)
     ours = decode(DB, frame.arbitration_id, frame.data).message
     theirs = DBC.decode_message(frame.arbitration_id, frame.data, decode_choices=False)
-    for field, signal in type(msg).SIGNALS.items():
+    for field, signal in signal_names(type(msg)).items():
         assert getattr(ours, field) == pytest.approx(theirs[signal], abs=1e-9)
     # a frame built by cantools decodes to what cantools says
     data = DBC.encode_message(frame.arbitration_id, theirs, strict=True)
@@ -134,11 +144,11 @@ def test_fast_path_agrees_with_cantools_on_random_payloads(
     in_range = all(
         s.minimum - 1e-9 <= theirs[s.name] <= s.maximum + 1e-9
         for s in msg.signals
-        if s.name in cls.SIGNALS.values()
+        if s.name in signal_names(cls).values()
     )
     if in_range:
         assert res.status is DecodeStatus.OK, res.detail
-        for field, signal in cls.SIGNALS.items():
+        for field, signal in signal_names(cls).items():
             assert getattr(res.message, field) == pytest.approx(theirs[signal], abs=1e-9)
         assert res.counter == (counter if table.e2e else None)
     else:
@@ -204,6 +214,13 @@ def test_encode_refuses_non_finite(bad: float) -> None:
 
 
 def test_encode_refuses_non_numbers_and_foreign_objects() -> None:
+    if is_compiled(sys.modules["aebd.codec.encoder"]):
+        # compiled by mypyc, the types are checked where a message is made and at the call
+        with pytest.raises(TypeError):
+            RadarLead(True, "far", 0.0, 0.0)  # type: ignore[arg-type]
+        with pytest.raises(TypeError):
+            Encoder(DB).encode(object())  # type: ignore[arg-type]
+        return
     with pytest.raises(CodecError, match="not a number"):
         Encoder(DB).encode(RadarLead(True, "far", 0.0, 0.0))  # type: ignore[arg-type]
     with pytest.raises(CodecError, match="not a message"):
@@ -242,9 +259,12 @@ def test_encode_raw_counter_control() -> None:
     assert frame.data[1] & 0x0F == 15
     assert decode(DB, frame.arbitration_id, frame.data).status is DecodeStatus.BAD_COUNTER_VALUE
     assert enc.encode(msg).data[1] & 0x0F == 8
-    for bad in (16, -1, True, 2.0):
+    for bad in (16, -1, True):
         with pytest.raises(CodecError):
-            enc.encode_raw(msg, counter=bad)  # type: ignore[arg-type]
+            enc.encode_raw(msg, counter=bad)
+    # a float is the wrong type: compiled modules check argument types at the call
+    with pytest.raises((CodecError, TypeError)):
+        enc.encode_raw(msg, counter=2.0)  # type: ignore[arg-type]
     with pytest.raises(CodecError, match="SIM_CLOCK"):
         enc.encode_raw(SimClock(1, 2000), counter=1)
 

@@ -2,16 +2,13 @@
 
 from __future__ import annotations
 
-import functools
 import itertools
 from dataclasses import replace
 
 import pytest
 from openloop import FULL, FULL_JERK, KMH, PARTIAL, PARTIAL_JERK, Trace, run, segments
 
-import aebd.core.machine
 from aebd.core import AebState, AlgorithmParams, ControllerParams
-from aebd.core.lead import fit_lead
 
 PARAMS = ControllerParams()
 
@@ -118,18 +115,15 @@ def _peak_decel(trace: Trace) -> float:
     return -min(trace.ego_accel_mps2)
 
 
-def test_bounded_lead_extrapolation_keeps_partial_braking_gentle(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
+def test_bounded_lead_extrapolation_keeps_partial_braking_gentle() -> None:
     """Lead deceleration building up at 10 m/s^3: the paper's literal quadratic extrapolation
     predicts the ramp to go on for the whole plan and brakes the ego at up to 1 g for a lead
     at 2.55 m/s^2; bounded by the observed accelerations the ego stays below the lead."""
     bounded = run(PARAMS, 110 * KMH, 50.0, PARTIAL_JERK, 10.0)
     assert _peak_decel(bounded) < 2.55
     assert "FULL" not in _names(bounded)
-    literal_fit = functools.partial(fit_lead, bounded=False)
-    monkeypatch.setattr(aebd.core.machine, "fit_lead", literal_fit)
-    literal = run(PARAMS, 110 * KMH, 50.0, PARTIAL_JERK, 10.0)
+    literal_params = replace(PARAMS, algorithm=replace(PARAMS.algorithm, bounded_lead_fit=False))
+    literal = run(literal_params, 110 * KMH, 50.0, PARTIAL_JERK, 10.0)
     assert _peak_decel(literal) > 2.0 * _peak_decel(bounded)
 
 

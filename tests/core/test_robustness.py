@@ -4,16 +4,19 @@ from __future__ import annotations
 
 import ast
 import math
+import sys
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from machine_helpers import BRAKE, EMERG, PARAMS, Runner
 
 import aebd.core
 from aebd.core import AebState, Inputs, initial_state, step
+from aebd.native import is_compiled
 
 any_float = st.floats(allow_nan=True, allow_infinity=True)
 sane = st.floats(min_value=-50.0, max_value=400.0)
@@ -79,6 +82,14 @@ def test_non_finite_time_and_garbage_types() -> None:
     _, out = step(PARAMS, state, BRAKE, math.nan)
     assert out.state == AebState.FAULT and out.reason == "fault:non_finite:now_s"
     not_a_number: Any = "far"
+    if is_compiled(sys.modules["aebd.core.machine"]):
+        # compiled by mypyc, the types are checked where the objects are made and at the
+        # call (TypeError); the runtime's ControlCycle turns that into FAULT (core_error)
+        with pytest.raises(TypeError):
+            replace(BRAKE, gap_m=not_a_number)
+        with pytest.raises(TypeError):
+            step(PARAMS, state, None, 0.0)  # type: ignore[arg-type]
+        return
     bad = replace(BRAKE, gap_m=not_a_number)
     _, out = step(PARAMS, state, bad, 0.0)
     assert out.state == AebState.FAULT and out.reason == "fault:type:inputs"

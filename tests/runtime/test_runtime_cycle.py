@@ -193,23 +193,21 @@ def test_loop_runs_and_stops_with_a_last_zero_command() -> None:
         peer.shutdown()
 
 
-def test_a_misbehaving_core_never_stops_the_cycle(monkeypatch) -> None:  # type: ignore[no-untyped-def]
-    import aebd.runtime.cycle as cycle_mod
+def test_a_misbehaving_core_never_stops_the_cycle() -> None:
     from aebd.core.types import AebMode, AebState, Outputs
-
-    cycle = ControlCycle(AebdConfig(), DB)
 
     def nan_core(params, state, inputs, now_s):  # type: ignore[no-untyped-def]
         return state, Outputs(math.nan, True, AebMode.FULL, AebState.FULL, math.nan, True, "x")
 
-    monkeypatch.setattr(cycle_mod, "step", nan_core)
-    frames = cycle.run(0.0, True)
-    assert decode(DB, 0x200, frames[0].data).message == AebBrakeCmd(0.0, False, 0)
-
     def raising_core(params, state, inputs, now_s):  # type: ignore[no-untyped-def]
         raise ZeroDivisionError
 
-    monkeypatch.setattr(cycle_mod, "step", raising_core)
+    core = [nan_core]
+    cycle = ControlCycle(AebdConfig(), DB, core_step=lambda *args: core[0](*args))
+    frames = cycle.run(0.0, True)
+    assert decode(DB, 0x200, frames[0].data).message == AebBrakeCmd(0.0, False, 0)
+
+    core[0] = raising_core
     frames = cycle.run(0.002, True)
     assert decode(DB, 0x200, frames[0].data).message == AebBrakeCmd(0.0, False, 0)
     st = decode(DB, 0x210, frames[1].data).message
