@@ -49,6 +49,7 @@ MODULES: tuple[str, ...] = (
     "aebd.logs.reader",
     "aebd.physics.__init__",
     "aebd.physics.loads",
+    "aebd.physics.numeric",
     "aebd.physics.ttc",
     "aebd.physics.tyre",
     "aebd.replay.compare",

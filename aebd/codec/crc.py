@@ -15,8 +15,8 @@ from typing import Final
 
 import anycrc
 
-_MODEL = anycrc.Model("CRC8-SAE-J1850")
-_POLY = 0x1D
+_MODEL: Final = anycrc.Model("CRC8-SAE-J1850")
+_POLY: Final = 0x1D
 
 
 def _table() -> bytes:
@@ -38,8 +38,8 @@ COMPILED: Final = not __file__.endswith((".py", ".pyc"))
 def crc8_table(data: bytes) -> int:
     """CRC-8/SAE-J1850 of ``data`` by table lookup (the compiled path)."""
     crc = 0xFF
-    for byte in data:
-        crc = _TABLE[crc ^ byte]
+    for i in range(len(data)):
+        crc = _TABLE[crc ^ data[i]]
     return crc ^ 0xFF
 
 
@@ -48,6 +48,18 @@ def crc8_sae_j1850(data: bytes) -> int:
     if COMPILED:
         return crc8_table(data)
     return int(_MODEL.calc(data))
+
+
+def crc8_of_parts(head: bytes, data: bytes, start: int) -> int:
+    """CRC-8/SAE-J1850 of ``head + data[start:]``, without building that (compiled)."""
+    if not COMPILED:
+        return int(_MODEL.calc(head + data[start:]))
+    crc = 0xFF
+    for i in range(len(head)):
+        crc = _TABLE[crc ^ head[i]]
+    for i in range(start, len(data)):
+        crc = _TABLE[crc ^ data[i]]
+    return crc ^ 0xFF
 
 
 def id_prefix(arbitration_id: int) -> bytes:

@@ -17,7 +17,7 @@ import math
 import sys
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Final, Literal
 
 import cantools
 
@@ -30,8 +30,8 @@ from .messages import ALL_MESSAGES, Message, message_name, signal_names
 
 FieldKind = Literal["bool", "int", "float"]
 
-_EPS = 1e-9
-_KIND_CODES: dict[str, int] = {"float": 0, "bool": 1, "int": 2}
+_EPS: Final = 1e-9
+_KIND_CODES: Final[dict[str, int]] = {"float": 0, "bool": 1, "int": 2}
 
 
 @dataclass(frozen=True, slots=True)

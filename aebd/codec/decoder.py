@@ -13,9 +13,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import Enum
+from typing import Final
 
 from . import icd
-from .crc import crc8_sae_j1850
+from .crc import crc8_of_parts
 from .database import AebDatabase, MessageTable
 from .messages import Message
 
@@ -51,8 +52,9 @@ class DecodeResult:
         object.__setattr__(self, "detail", detail)
 
 
-_OK = DecodeStatus.OK
-_UNKNOWN = DecodeResult(DecodeStatus.UNKNOWN_ID, None, None, "unknown frame id")
+_OK: Final = DecodeStatus.OK
+_FROM_BYTES: Final = int.from_bytes  # looked up once (a method lookup per frame costs)
+_UNKNOWN: Final = DecodeResult(DecodeStatus.UNKNOWN_ID, None, None, "unknown frame id")
 
 
 def decode(db: AebDatabase, arbitration_id: object, data: object) -> DecodeResult:
@@ -79,10 +81,10 @@ def decode(db: AebDatabase, arbitration_id: object, data: object) -> DecodeResul
 
 def decode_table(table: MessageTable, data: bytes) -> DecodeResult:
     """Decode ``data`` (bytes of the right length) as ``table``'s message."""
-    word = int.from_bytes(data, "little")
+    word = _FROM_BYTES(data, "little")
     counter: int | None = None
     if table.e2e:
-        crc = crc8_sae_j1850(table.crc_prefix + data[1:])
+        crc = crc8_of_parts(table.crc_prefix, data, 1)
         if crc != data[0]:
             return DecodeResult(
                 DecodeStatus.BAD_CRC,
@@ -96,7 +98,6 @@ def decode_table(table: MessageTable, data: bytes) -> DecodeResult:
                 DecodeStatus.BAD_COUNTER_VALUE, None, counter, f"{table.name}: COUNTER 15"
             )
     values: list[bool | int | float] = []
-    append = values.append
     for shift, mask, sign_limit, raw_min, raw_max, scale, offset, kind in table.unpack:
         raw = (word >> shift) & mask
         if sign_limit and raw >= sign_limit:
@@ -104,11 +105,11 @@ def decode_table(table: MessageTable, data: bytes) -> DecodeResult:
         if raw < raw_min or raw > raw_max:
             return _out_of_range(table, word, counter)
         if kind == 0:
-            append(raw * scale + offset)
+            values.append(raw * scale + offset)
         elif kind == 1:
-            append(raw * scale + offset != 0)
+            values.append(raw * scale + offset != 0)
         else:
-            append(round(raw * scale + offset))
+            values.append(round(raw * scale + offset))
     return DecodeResult(_OK, table.cls(*values), counter)  # type: ignore[arg-type]
 
 

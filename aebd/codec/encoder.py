@@ -26,10 +26,10 @@ SIM_CLOCK has no CRC or COUNTER: ``counter`` and ``corrupt_crc`` are refused for
 
 from __future__ import annotations
 
-import math
+from aebd.physics.numeric import finite
 
 from . import icd
-from .crc import crc8_sae_j1850
+from .crc import crc8_of_parts
 from .database import AebDatabase, MessageTable
 from .errors import CodecError
 from .frame import CanFrame
@@ -96,7 +96,7 @@ class Encoder:
         if advance:
             self._next_counter[table.name] = (sent + 1) % icd.COUNTER_MODULO
         body = ((word >> 8) & ~0x0F | sent).to_bytes(7, "little")
-        crc = crc8_sae_j1850(table.crc_prefix + body)
+        crc = crc8_of_parts(table.crc_prefix, body, 0)
         if corrupt_crc:
             crc ^= 0xFF
         return CanFrame(table.frame_id, bytes((crc,)) + body)
@@ -110,7 +110,7 @@ def _pack(table: MessageTable, msg: Message, clamp: bool) -> int:
             x = (float(value) - s.offset) / s.scale
         except (TypeError, ValueError) as exc:
             raise CodecError(f"{table.name}.{s.signal}: {value!r} is not a number") from exc
-        if not math.isfinite(x):
+        if not finite(x):
             raise CodecError(f"{table.name}.{s.signal}: {value!r} is not finite")
         raw = round(x)
         if clamp and s.wraps:

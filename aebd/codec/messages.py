@@ -15,6 +15,7 @@ dataclass ones.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Final
 
 
 @dataclass(frozen=True, slots=True, init=False)
@@ -134,7 +135,7 @@ Message = (
     | SimClock
 )
 
-ALL_MESSAGES: tuple[type[Message], ...] = (
+ALL_MESSAGES: Final[tuple[type[Message], ...]] = (
     RadarLead,
     WheelSpeeds,
     EgoMotion,
@@ -147,7 +148,7 @@ ALL_MESSAGES: tuple[type[Message], ...] = (
 
 
 #: The DBC message of each class (ICD name).
-MESSAGE_NAMES: dict[type[Message], str] = {
+MESSAGE_NAMES: Final[dict[type[Message], str]] = {
     RadarLead: "RADAR_LEAD",
     WheelSpeeds: "WHEEL_SPEEDS",
     EgoMotion: "EGO_MOTION",
@@ -159,7 +160,7 @@ MESSAGE_NAMES: dict[type[Message], str] = {
 }
 
 #: field name -> DBC signal name, per class.
-SIGNAL_NAMES: dict[type[Message], dict[str, str]] = {
+SIGNAL_NAMES: Final[dict[type[Message], dict[str, str]]] = {
     RadarLead: {
         "lead_valid": "LEAD_VALID",
         "gap_m": "LEAD_DIST",

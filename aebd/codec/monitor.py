@@ -34,7 +34,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import TypeVar
+from typing import Final, TypeVar
 
 from . import icd
 from .database import AebDatabase
@@ -46,18 +46,18 @@ M = TypeVar("M", bound=Message)
 
 # FAULT_FLAGS bits (ICD; the same values as aebd.core.types.FaultFlags, which the codec does
 # not import: hil_sim uses the codec and must not depend on the controller core).
-_STALE_BITS: dict[str, int] = {
+_STALE_BITS: Final[dict[str, int]] = {
     "RADAR_LEAD": 1 << 0,
     "WHEEL_SPEEDS": 1 << 1,
     "EGO_MOTION": 1 << 2,
     "POWERTRAIN": 1 << 3,
     "DRIVER_INPUT": 1 << 4,
 }
-MESSAGE_INVALID_BIT = 1 << 5
-IMPERSONATION_BIT = 1 << 7
-_TOLERANCE_S = 1e-9
-_DEFAULT_OWN_TX = frozenset({0x200, 0x210})
-_OK = DecodeStatus.OK
+MESSAGE_INVALID_BIT: Final = 1 << 5
+IMPERSONATION_BIT: Final = 1 << 7
+_TOLERANCE_S: Final = 1e-9
+_DEFAULT_OWN_TX: Final = frozenset({0x200, 0x210})
+_OK: Final = DecodeStatus.OK
 
 
 @dataclass(frozen=True, slots=True)

@@ -8,11 +8,13 @@ only when a check fails.
 from __future__ import annotations
 
 import math
+from typing import Final
 
 from aebd.core.types import FAULT_STATE_MASK, FaultFlags, Inputs
+from aebd.physics.numeric import finite
 
 #: (field, low, high) from the ICD signal ranges, checked on every cycle.
-_ALWAYS: tuple[tuple[str, float, float], ...] = (
+_ALWAYS: Final[tuple[tuple[str, float, float], ...]] = (
     ("ego_speed_mps", 0.0, 100.0),
     ("ego_accel_mps2", -20.0, 20.0),
     ("brake_pressure_mpa", 0.0, 25.0),
@@ -21,15 +23,15 @@ _ALWAYS: tuple[tuple[str, float, float], ...] = (
     ("accel_pedal_pct", 0.0, 100.0),
 )
 #: Checked only while ``lead_valid``: a lead that is not there has meaningless values.
-_LEAD: tuple[tuple[str, float, float], ...] = (
+_LEAD: Final[tuple[tuple[str, float, float], ...]] = (
     ("gap_m", 0.0, 400.0),
     ("rel_speed_mps", -60.0, 60.0),
     ("rel_accel_mps2", -20.0, 20.0),
 )
-_WHEEL_MAX_RADPS = 250.0
-_TOL = 1e-6
+_WHEEL_MAX_RADPS: Final = 250.0
+_TOL: Final = 1e-6
 
-_FLAG_NAMES: tuple[tuple[FaultFlags, str], ...] = (
+_FLAG_NAMES: Final[tuple[tuple[FaultFlags, str], ...]] = (
     (FaultFlags.RADAR_STALE, "radar_stale"),
     (FaultFlags.WHEEL_SPEEDS_STALE, "wheel_speeds_stale"),
     (FaultFlags.EGO_MOTION_STALE, "ego_motion_stale"),
@@ -37,7 +39,7 @@ _FLAG_NAMES: tuple[tuple[FaultFlags, str], ...] = (
     (FaultFlags.IMPLAUSIBLE, "implausible"),
     (FaultFlags.IMPERSONATION, "impersonation"),
 )
-_MASK = int(FAULT_STATE_MASK)
+_MASK: Final = int(FAULT_STATE_MASK)
 
 
 def _bad(name: str, value: float) -> str:
@@ -52,7 +54,7 @@ def _is_number(x: object) -> bool:
 
 def fault_reason(inputs: Inputs, now_s: float, last_now_s: float) -> str | None:
     """The FAULT reason for these inputs, or None when they are usable."""
-    if not (_is_number(now_s) and math.isfinite(now_s)):
+    if not (_is_number(now_s) and finite(now_s)):
         return "fault:non_finite:now_s"
     if now_s < last_now_s:  # False while last_now_s is nan (first cycle)
         return "fault:time_backwards"

@@ -15,6 +15,7 @@ lead has stopped (its acceleration is then 0).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Final
 
 from aebd.core.lead import LeadExtrapolation
 from aebd.core.profiles import Cubic
@@ -57,7 +58,7 @@ class EgoPlan:
 #: Relative deceleration used where the TTC profile is unreachable, as a multiple of the
 #: no-collision boundary s'^2 / (2 s). At 2, s'' = s'^2 / s makes the closing speed
 #: proportional to the gap (s' = v0 s / s0): the gap decays but never reaches zero.
-NO_COLLISION_MARGIN = 2.0
+NO_COLLISION_MARGIN: Final = 2.0
 
 
 def gap_accel_mps2(gap_m: float, rel_speed_mps: float, ttc_s: float) -> float:

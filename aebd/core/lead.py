@@ -16,13 +16,14 @@ progress to hold at its current level. See ``docs/algorithm.md`` (3.2) for the f
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Final
 
 #: Hard cap on the number of stored samples (a 2 ms radar over 0.2 s gives 100).
-MAX_LEAD_SAMPLES = 256
+MAX_LEAD_SAMPLES: Final = 256
 #: At most this many samples enter the least-squares fit: with more, every k-th sample
 #: counting back from the newest (k = ceil(n / MAX_FIT_SAMPLES)); a 2 ms radar over 0.2 s
 #: then uses 25 of its 100 samples (replan time).
-MAX_FIT_SAMPLES = 32
+MAX_FIT_SAMPLES: Final = 32
 
 
 @dataclass(frozen=True, slots=True, init=False)
@@ -39,7 +40,7 @@ class LeadHistory:
         object.__setattr__(self, "accels_mps2", accels_mps2)
 
 
-EMPTY_HISTORY = LeadHistory()
+EMPTY_HISTORY: Final = LeadHistory()
 
 
 def add_sample(

@@ -9,6 +9,7 @@ tolerance, so a 0.5 s plan at 2 ms lasts exactly 250 cycles.
 from __future__ import annotations
 
 import math
+from typing import Final
 
 from aebd.core.checks import fault_reason
 from aebd.core.lead import EMPTY_HISTORY, LeadHistory, add_sample, fit_lead
@@ -18,18 +19,19 @@ from aebd.core.recovery import RecoveryPlan, command_mpa, plan_recovery
 from aebd.core.state import ControllerState
 from aebd.core.ttc import _ttc_unchecked, ttc_star_stop_aware
 from aebd.core.types import AebMode, AebState, Inputs, Outputs
+from aebd.physics.numeric import finite
 
-_INF = math.inf
-_NAN = math.nan
-STANDBY = AebState.STANDBY
-RECOVERY = AebState.PARTIAL_RECOVERY
-RELEASE = AebState.PARTIAL_RELEASE
-FULL = AebState.FULL
-INHIBITED = AebState.INHIBITED
-FAULT = AebState.FAULT
-_BRAKING = (RECOVERY, RELEASE, FULL)
+_INF: Final = math.inf
+_NAN: Final = math.nan
+STANDBY: Final = AebState.STANDBY
+RECOVERY: Final = AebState.PARTIAL_RECOVERY
+RELEASE: Final = AebState.PARTIAL_RELEASE
+FULL: Final = AebState.FULL
+INHIBITED: Final = AebState.INHIBITED
+FAULT: Final = AebState.FAULT
+_BRAKING: Final = (RECOVERY, RELEASE, FULL)
 #: Ego speed below which FULL ends when nothing is closing in (ICD speed resolution 0.01).
-STANDSTILL_SPEED_MPS = 0.1
+STANDSTILL_SPEED_MPS: Final = 0.1
 
 
 def _ttc_now(params: ControllerParams, inputs: Inputs) -> float:
@@ -264,7 +266,7 @@ def _internal_fault(
     params: ControllerParams, st: ControllerState, now_s: float, reason: str
 ) -> tuple[ControllerState, Outputs]:
     """A FAULT with zero command, used only if the core itself failed (a bug)."""
-    last = now_s if isinstance(now_s, float) and math.isfinite(now_s) else st.last_now_s
+    last = now_s if isinstance(now_s, float) and finite(now_s) else st.last_now_s
     new = ControllerState(
         FAULT,
         reason,

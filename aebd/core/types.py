@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import IntEnum, IntFlag
+from typing import Final
 
 
 class AebState(IntEnum):
@@ -45,7 +46,7 @@ class FaultFlags(IntFlag):
 
 
 #: Bits that put the state machine in FAULT (ICD: bits 0-2, 5, 6, 7).
-FAULT_STATE_MASK = (
+FAULT_STATE_MASK: Final = (
     FaultFlags.RADAR_STALE
     | FaultFlags.WHEEL_SPEEDS_STALE
     | FaultFlags.EGO_MOTION_STALE

@@ -19,7 +19,7 @@ from collections import Counter
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TextIO
+from typing import Final, TextIO
 
 import can
 
@@ -27,10 +27,11 @@ from aebd.logs.errors import LogError
 from aebd.logs.writer import log_format
 
 #: Suffixes :func:`open_log` reads (``.gz`` looked through for the text formats).
-READ_SUFFIXES: tuple[str, ...] = (".log", ".asc", ".blf")
+READ_SUFFIXES: Final[tuple[str, ...]] = (".log", ".asc", ".blf")
 
-MAX_LINE_CHARS = 4096
-_CAN_ERR_FLAG = 0x20000000
+MAX_LINE_CHARS: Final = 4096
+_CAN_ERR_FLAG: Final = 0x20000000
+_FROMHEX: Final = bytes.fromhex  # looked up once (compiled, a method lookup per line costs)
 
 
 @dataclass(frozen=True, slots=True, init=False)
@@ -96,16 +97,17 @@ def parse_candump_line(text: str, line: int = 0) -> LogFrame | str | None:
         return f"bad identifier {id_text[:12]!r}"
     if len(id_text) == 8 and can_id & _CAN_ERR_FLAG:
         return "error frame"
-    if data_text[:1] in ("R", "r"):
+    first = data_text[0] if data_text else ""
+    if first == "R" or first == "r":
         return "remote frame"
-    if data_text[:1] == "#":
+    if first == "#":
         return "CAN FD frame (not supported)"
     if len(data_text) % 2:
         return f"truncated payload {data_text[:20]!r} (odd number of hex digits)"
     if len(data_text) > 16:
         return f"payload of {len(data_text) // 2} bytes (classic CAN has at most 8)"
     try:
-        data = bytes.fromhex(data_text)
+        data = _FROMHEX(data_text)
     except ValueError:
         return f"bad payload {data_text[:20]!r}"
     return LogFrame(t_s, can_id & 0x1FFFFFFF, data, line, is_rx)

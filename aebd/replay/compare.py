@@ -16,10 +16,10 @@ from __future__ import annotations
 
 from collections import Counter, deque
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Final
 
 #: Pending frames kept per side and message before the oldest is given up as unmatched.
-MAX_PENDING = 64
+MAX_PENDING: Final = 64
 
 
 @dataclass(frozen=True, slots=True, init=False)
@@ -133,7 +133,8 @@ class Comparator:
         self._logged: dict[int, _Side] = {i: _Side() for i in output_ids}
         self._replayed: dict[int, _Side] = {i: _Side() for i in output_ids}
         self._last_logged: dict[int, bytes] = {}
-        self._compared: Counter[str] = Counter()
+        # a plain dict: it counts every compared frame (a Counter is a slow generic call)
+        self._compared: dict[str, int] = dict.fromkeys(self._names.values(), 0)
         self._mismatched: Counter[str] = Counter()
         self._by_signal: Counter[str] = Counter()
         self._repeated = 0
@@ -169,7 +170,7 @@ class Comparator:
             return {k: v for k, v in out.items() if v}
 
         return Comparison(
-            compared=dict(self._compared),
+            compared={k: v for k, v in self._compared.items() if v},
             mismatched_frames=dict(self._mismatched),
             mismatches_by_signal=dict(self._by_signal),
             unmatched_logged=left(self._logged),

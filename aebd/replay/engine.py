@@ -29,24 +29,24 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
-from typing import Literal, Protocol
+from typing import Final, Literal, Protocol
 
 from aebd.codec import AebDatabase, CanFrame, SimClock, decode
 from aebd.logs import AEBD_OUTPUT_IDS, LogFrame
 from aebd.replay.compare import Comparator, Where
 
 ClockMode = Literal["lockstep", "outputs", "fixed"]
-CLOCK_MODES: tuple[ClockMode, ...] = ("lockstep", "outputs", "fixed")
+CLOCK_MODES: Final[tuple[ClockMode, ...]] = ("lockstep", "outputs", "fixed")
 
-SIM_CLOCK_ID = 0x7F0
-BRAKE_CMD_ID = 0x200
-STATUS_ID = 0x210
+SIM_CLOCK_ID: Final = 0x7F0
+BRAKE_CMD_ID: Final = 0x200
+STATUS_ID: Final = 0x210
 
 #: ICD: AEB_STATUS at least on every tick that is a multiple of 10.
-STATUS_TICK_MODULO = 10
+STATUS_TICK_MODULO: Final = 10
 
 #: At most this many input frames wait for their SIM_CLOCK; beyond, they are fed at once.
-MAX_PENDING_INPUTS = 4096
+MAX_PENDING_INPUTS: Final = 4096
 
 
 class Cycle(Protocol):

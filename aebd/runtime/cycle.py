@@ -17,6 +17,7 @@ import math
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from typing import Final
 
 from aebd.codec import (
     AebBrakeCmd,
@@ -38,11 +39,13 @@ from aebd.core.types import AebMode, AebState, FaultFlags, Inputs, Outputs
 from aebd.runtime.plausibility import PlausibilityFilter, implausibility
 
 #: AEB_STATUS.TTC_STAR: 25.5 means no collision predicted or at least 25.5 s (ICD).
-TTC_STAR_MAX_S = 25.5
-_IMPLAUSIBLE = int(FaultFlags.IMPLAUSIBLE)
+TTC_STAR_MAX_S: Final = 25.5
+_IMPLAUSIBLE: Final = int(FaultFlags.IMPLAUSIBLE)
 _INFO, _WARNING = 20, 30  # logging.INFO, logging.WARNING (no logging import in the glue)
-_STALE_BITS = 0x1F
-_FLAG_NAMES = {int(f): (f.name or "").lower() for f in FaultFlags if f is not FaultFlags.NONE}
+_STALE_BITS: Final = 0x1F
+_FLAG_NAMES: Final = {
+    int(f): (f.name or "").lower() for f in FaultFlags if f is not FaultFlags.NONE
+}
 
 
 def fault_names(flags: int) -> str:
@@ -116,7 +119,7 @@ CoreStep = Callable[
 ]
 
 #: Events kept for :meth:`ControlCycle.pop_events` if nobody pops them (replay).
-MAX_PENDING_EVENTS = 1024
+MAX_PENDING_EVENTS: Final = 1024
 
 
 @dataclass(frozen=True, slots=True)
@@ -129,12 +132,14 @@ class CycleCounters:
     core_errors: int
 
 
-_NO_RADAR = RadarLead(lead_valid=False, gap_m=0.0, rel_speed_mps=0.0, rel_accel_mps2=0.0)
-_NO_WHEELS = WheelSpeeds(fl_radps=0.0, fr_radps=0.0, rl_radps=0.0, rr_radps=0.0)
-_NO_EGO = EgoMotion(speed_mps=0.0, accel_mps2=0.0, brake_pressure_mpa=0.0, road_grade_pct=0.0)
-_NO_PT = Powertrain(drive_torque_nm=0.0, accel_pedal_pct=0.0)
-_NO_DRIVER = DriverInput(brake_pedal=False, aeb_switch_on=True)
-_ZERO_CMD = AebBrakeCmd(pressure_req_mpa=0.0, brake_req_active=False, mode=int(AebMode.NONE))
+_NO_RADAR: Final = RadarLead(lead_valid=False, gap_m=0.0, rel_speed_mps=0.0, rel_accel_mps2=0.0)
+_NO_WHEELS: Final = WheelSpeeds(fl_radps=0.0, fr_radps=0.0, rl_radps=0.0, rr_radps=0.0)
+_NO_EGO: Final = EgoMotion(
+    speed_mps=0.0, accel_mps2=0.0, brake_pressure_mpa=0.0, road_grade_pct=0.0
+)
+_NO_PT: Final = Powertrain(drive_torque_nm=0.0, accel_pedal_pct=0.0)
+_NO_DRIVER: Final = DriverInput(brake_pedal=False, aeb_switch_on=True)
+_ZERO_CMD: Final = AebBrakeCmd(pressure_req_mpa=0.0, brake_req_active=False, mode=int(AebMode.NONE))
 
 
 class ControlCycle:

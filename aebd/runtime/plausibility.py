@@ -20,14 +20,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from typing import Final
 
 from aebd.core.params import ParameterError
 from aebd.core.types import FaultFlags, Inputs
+from aebd.physics.numeric import finite
 
-_STALE_RADAR = int(FaultFlags.RADAR_STALE)
-_STALE_WHEELS = int(FaultFlags.WHEEL_SPEEDS_STALE)
-_STALE_EGO = int(FaultFlags.EGO_MOTION_STALE)
-_STALE_PT = int(FaultFlags.POWERTRAIN_STALE)
+_STALE_RADAR: Final = int(FaultFlags.RADAR_STALE)
+_STALE_WHEELS: Final = int(FaultFlags.WHEEL_SPEEDS_STALE)
+_STALE_EGO: Final = int(FaultFlags.EGO_MOTION_STALE)
+_STALE_PT: Final = int(FaultFlags.POWERTRAIN_STALE)
 
 
 @dataclass(frozen=True, slots=True)
@@ -62,9 +64,7 @@ def implausibility(
     wheels_fresh = not stale_flags & _STALE_WHEELS
     if not stale_flags & _STALE_RADAR:
         if not (
-            math.isfinite(inputs.gap_m)
-            and math.isfinite(inputs.rel_speed_mps)
-            and math.isfinite(inputs.rel_accel_mps2)
+            finite(inputs.gap_m) and finite(inputs.rel_speed_mps) and finite(inputs.rel_accel_mps2)
         ):
             return "radar_not_finite"
         if inputs.lead_valid and inputs.gap_m < 0.0:
@@ -72,10 +72,10 @@ def implausibility(
     if ego_fresh:
         v = inputs.ego_speed_mps
         if not (
-            math.isfinite(v)
-            and math.isfinite(inputs.ego_accel_mps2)
-            and math.isfinite(inputs.brake_pressure_mpa)
-            and math.isfinite(inputs.road_grade_pct)
+            finite(v)
+            and finite(inputs.ego_accel_mps2)
+            and finite(inputs.brake_pressure_mpa)
+            and finite(inputs.road_grade_pct)
         ):
             return "ego_not_finite"
         if v < 0.0:
@@ -84,13 +84,13 @@ def implausibility(
             return "negative_brake_pressure"
     if wheels_fresh:
         for w in inputs.wheel_speeds_radps:
-            if not math.isfinite(w):
+            if not finite(w):
                 return "wheel_speed_not_finite"
             if w < 0.0:
                 return "negative_wheel_speed"
     if not stale_flags & _STALE_PT:
         pedal = inputs.accel_pedal_pct
-        if not (math.isfinite(pedal) and math.isfinite(inputs.drive_torque_nm)):
+        if not (finite(pedal) and finite(inputs.drive_torque_nm)):
             return "powertrain_not_finite"
         if not 0.0 <= pedal <= 100.0:
             return "accel_pedal_out_of_range"

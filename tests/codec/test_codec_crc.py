@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from aebd.codec import e2e_crc
-from aebd.codec.crc import crc8_sae_j1850, crc8_table, id_prefix
+from aebd.codec.crc import crc8_of_parts, crc8_sae_j1850, crc8_table, id_prefix
 
 
 def reference_crc8_sae_j1850(data: bytes) -> int:
@@ -45,6 +45,8 @@ def test_both_implementations_agree_with_references(data: bytes) -> None:
     assert Crc8SaeJ1850.calc(data) == expected
     assert crc8_sae_j1850(data) == expected  # anycrc interpreted, the table compiled
     assert crc8_table(data) == expected
+    for cut in range(len(data) + 1):  # head + data[start:], either implementation
+        assert crc8_of_parts(data[:cut], b"xx" + data[cut:], 2) == expected
 
 
 @settings(deadline=None)  # no timing in tests: this machine is noisy
