@@ -25,11 +25,14 @@ import can
 
 from aebd.logs.errors import LogError
 from aebd.logs.writer import log_format
+from aebd.physics.numeric import finite
 
 #: Suffixes :func:`open_log` reads (``.gz`` looked through for the text formats).
 READ_SUFFIXES: Final[tuple[str, ...]] = (".log", ".asc", ".blf")
 
 MAX_LINE_CHARS: Final = 4096
+#: The text is read in blocks of this many characters, split into lines.
+READ_BLOCK_CHARS: Final = 1 << 14
 _CAN_ERR_FLAG: Final = 0x20000000
 _FROMHEX: Final = bytes.fromhex  # looked up once (compiled, a method lookup per line costs)
 
@@ -62,33 +65,89 @@ class LogFrame:
 def parse_candump_line(text: str, line: int = 0) -> LogFrame | str | None:
     """Parse one candump -L line (number ``line``): the frame, the reason it is unusable, or
     None for a blank line."""
-    parts = text.split()
-    if len(parts) == 4:
-        flag = parts[3]
-        if flag == "R" or flag == "r":
-            is_rx: bool | None = True
-        elif flag == "T" or flag == "t":
-            is_rx = False
+    return CandumpParser().parse(text, line)
+
+
+#: At most this many distinct identifier texts are remembered (memory stays flat).
+MAX_CACHED_IDS: Final = 4096
+
+
+class CandumpParser:
+    """:func:`parse_candump_line` with two caches for long logs: the last timestamp (the
+    frames of one lockstep tick, or of one capture burst, share it) and the identifiers
+    already seen (a bus has a few). Same results as the function, line for line."""
+
+    def __init__(self) -> None:
+        self._stamp = ""
+        self._stamp_s = 0.0
+        self._ids: dict[str, int] = {}
+
+    def parse(self, text: str, line: int) -> LogFrame | str | None:
+        parts = text.split()
+        n = len(parts)
+        if n == 4:
+            flag = parts[3]
+            if flag == "R" or flag == "r":
+                is_rx: bool | None = True
+            elif flag == "T" or flag == "t":
+                is_rx = False
+            else:
+                return f"unexpected field {flag[:20]!r} after the frame"
+        elif n == 3:
+            is_rx = None
+        elif n == 0:
+            return None
         else:
-            return f"unexpected field {flag[:20]!r} after the frame"
-    elif len(parts) == 3:
-        is_rx = None
-    elif not parts:
-        return None
-    else:
-        return "not a candump -L line '(TIME) IFACE ID#DATA'"
-    stamp = parts[0]
-    if len(stamp) < 3 or stamp[0] != "(" or stamp[-1] != ")":
-        return f"bad timestamp {stamp[:30]!r}"
-    try:
-        t_s = float(stamp[1:-1])
-    except ValueError:
-        return f"bad timestamp {stamp[:30]!r}"
-    if not math.isfinite(t_s):
-        return f"bad timestamp {stamp[:30]!r}"
-    id_text, sep, data_text = parts[2].partition("#")
-    if not sep:
-        return f"bad frame {parts[2][:30]!r}: no '#'"
+            return "not a candump -L line '(TIME) IFACE ID#DATA'"
+        stamp = parts[0]
+        if stamp == self._stamp:
+            t_s = self._stamp_s
+        else:
+            if len(stamp) < 3 or stamp[0] != "(" or stamp[-1] != ")":
+                return f"bad timestamp {stamp[:30]!r}"
+            try:
+                t_s = float(stamp[1:-1])
+            except ValueError:
+                return f"bad timestamp {stamp[:30]!r}"
+            if not finite(t_s):
+                return f"bad timestamp {stamp[:30]!r}"
+            self._stamp, self._stamp_s = stamp, t_s
+        frame = parts[2]
+        size = len(frame)
+        if size > 3 and frame[3] == "#":
+            id_text, data_text = frame[:3], frame[4:]
+        elif size > 8 and frame[8] == "#":
+            id_text, data_text = frame[:8], frame[9:]
+        else:
+            id_text, sep, data_text = frame.partition("#")
+            if not sep:
+                return f"bad frame {frame[:30]!r}: no '#'"
+        can_id = self._ids.get(id_text)
+        if can_id is None:
+            parsed = _identifier(id_text)
+            if isinstance(parsed, str):
+                return parsed
+            can_id = parsed
+            if len(self._ids) < MAX_CACHED_IDS:
+                self._ids[id_text] = can_id
+        first = data_text[0] if data_text else ""
+        if first == "R" or first == "r":
+            return "remote frame"
+        if first == "#":
+            return "CAN FD frame (not supported)"
+        if len(data_text) % 2:
+            return f"truncated payload {data_text[:20]!r} (odd number of hex digits)"
+        if len(data_text) > 16:
+            return f"payload of {len(data_text) // 2} bytes (classic CAN has at most 8)"
+        try:
+            data = _FROMHEX(data_text)
+        except ValueError:
+            return f"bad payload {data_text[:20]!r}"
+        return LogFrame(t_s, can_id, data, line, is_rx)
+
+
+def _identifier(id_text: str) -> int | str:
+    """The 29-bit identifier of a candump id text, or why it is unusable."""
     if len(id_text) not in (3, 8):
         return f"bad identifier {id_text[:12]!r}: 3 (standard) or 8 (extended) hex digits"
     try:
@@ -97,20 +156,7 @@ def parse_candump_line(text: str, line: int = 0) -> LogFrame | str | None:
         return f"bad identifier {id_text[:12]!r}"
     if len(id_text) == 8 and can_id & _CAN_ERR_FLAG:
         return "error frame"
-    first = data_text[0] if data_text else ""
-    if first == "R" or first == "r":
-        return "remote frame"
-    if first == "#":
-        return "CAN FD frame (not supported)"
-    if len(data_text) % 2:
-        return f"truncated payload {data_text[:20]!r} (odd number of hex digits)"
-    if len(data_text) > 16:
-        return f"payload of {len(data_text) // 2} bytes (classic CAN has at most 8)"
-    try:
-        data = _FROMHEX(data_text)
-    except ValueError:
-        return f"bad payload {data_text[:20]!r}"
-    return LogFrame(t_s, can_id & 0x1FFFFFFF, data, line, is_rx)
+    return can_id & 0x1FFFFFFF
 
 
 class LogReader:
@@ -196,21 +242,40 @@ class LogReader:
         except OSError as exc:
             raise LogError(f"{self.path}: cannot read: {exc.strerror or exc}") from None
         number = 0
-        readline = file.readline  # with a limit: a line with no end is not read whole
+        parse = CandumpParser().parse
+        rest = ""  # the unfinished last line of the previous block
+        too_long = False  # inside a line already reported as too long
         with file:
             try:
-                while line := readline(MAX_LINE_CHARS):
-                    number += 1
-                    if len(line) == MAX_LINE_CHARS and not line.endswith("\n"):
-                        while (rest := readline(MAX_LINE_CHARS)) and not rest.endswith("\n"):
-                            pass
+                while True:
+                    block = file.read(
+                        READ_BLOCK_CHARS
+                    )  # blocks: a line with no end is not read whole
+                    lines = (rest + block).split("\n") if block else [rest]
+                    rest = lines.pop() if block else ""
+                    for text in lines:
+                        if too_long:  # the end of a line reported already
+                            too_long = False
+                            continue
+                        if not text and not block:
+                            continue  # no unfinished last line
+                        number += 1
+                        if len(text) >= MAX_LINE_CHARS:
+                            self.note(number, f"line longer than {MAX_LINE_CHARS} characters")
+                            continue
+                        parsed = parse(text, number)
+                        if isinstance(parsed, LogFrame):
+                            yield parsed
+                        elif parsed is not None:
+                            self.note(number, parsed)
+                    if len(rest) >= MAX_LINE_CHARS and not too_long:
+                        number += 1
                         self.note(number, f"line longer than {MAX_LINE_CHARS} characters")
-                        continue
-                    parsed = parse_candump_line(line, number)
-                    if isinstance(parsed, LogFrame):
-                        yield parsed
-                    elif parsed is not None:
-                        self.note(number, parsed)
+                        too_long, rest = True, ""
+                    elif too_long:
+                        rest = ""
+                    if not block:
+                        break
             except (EOFError, gzip.BadGzipFile) as exc:
                 self.stopped_early = f"{self.path}:{number + 1}: unreadable from here: {exc}"
             except OSError as exc:

@@ -12,7 +12,13 @@ from pathlib import Path
 import pytest
 
 from aebd.logs import LogError, LogFrame, open_log
-from aebd.logs.reader import MAX_LINE_CHARS, parse_candump_line
+from aebd.logs.reader import (
+    MAX_CACHED_IDS,
+    MAX_LINE_CHARS,
+    READ_BLOCK_CHARS,
+    CandumpParser,
+    parse_candump_line,
+)
 
 GOOD = "(1700000000.123456) can0 120#0011223344556677"
 
@@ -105,6 +111,61 @@ def test_overlong_line_is_skipped_without_reading_it_whole(tmp_path: Path) -> No
     reader = open_log(path)
     assert [f.line for f in reader] == [1, 3]
     assert reader.issues == [f"{path}:2: line longer than {MAX_LINE_CHARS} characters"]
+
+
+@pytest.mark.parametrize(
+    "long_chars", [MAX_LINE_CHARS, READ_BLOCK_CHARS - 5, 3 * READ_BLOCK_CHARS + 11]
+)
+def test_long_lines_across_read_blocks(tmp_path: Path, long_chars: int) -> None:
+    """The text is read in blocks: lines cut by a block boundary, and over-long lines that
+    span several blocks, are seen exactly as when read line by line."""
+    path = tmp_path / "blocks.log"
+    last = "(1700000099.000000) can0 120#00"
+    lines = [GOOD] * 3 + ["B" * long_chars] + [GOOD + " R"]
+    # enough good lines that several block boundaries fall inside them
+    lines += [f"({1700000001 + k * 0.002:.6f}) can0 130#{k % 256:02X}" for k in range(3000)]
+    lines += ["C" * (MAX_LINE_CHARS - 1)]  # just short enough: parsed (and refused)
+    lines += [last]  # the last line, without a newline
+    path.write_text("\n".join(lines))
+    reader = open_log(path)
+    frames = list(reader)
+    assert [f.line for f in frames[:4]] == [1, 2, 3, 5]
+    assert len(frames) == 3 + 1 + 3000 + 1 and frames[-1].line == len(lines)
+    assert reader.lines == len(lines)
+    assert reader.issues == [
+        f"{path}:4: line longer than {MAX_LINE_CHARS} characters",
+        f"{path}:{len(lines) - 1}: not a candump -L line '(TIME) IFACE ID#DATA'",
+    ]
+
+
+def test_the_cached_parser_gives_what_the_function_gives() -> None:
+    """CandumpParser caches the last timestamp and the identifiers: a good line after a bad
+    one, a repeated stamp, a bad id after a good one all come out as without the caches."""
+    lines = [
+        GOOD,
+        GOOD.replace("120#", "7F0#"),
+        "(1.0) can0 120#00",
+        "(1.0) can0 XYZ#00",
+        "(1.0) can0 120#00",
+        "(nan) can0 120#00",
+        "(1.0) can0 20000080#0000000000000000",
+        "(1.0) can0 20000080#0000000000000000",
+        "(1.0) can0 1234567#00",
+        "(1.0) can0 00000123#00 T",
+        "(2.5) can0 00000123#00 T",
+        "(2.5) can0 0000012#300",
+    ]
+    parser = CandumpParser()
+    for k, line in enumerate(lines):
+        assert parser.parse(line, k) == parse_candump_line(line, k), line
+
+
+def test_the_identifier_cache_is_bounded() -> None:
+    parser = CandumpParser()
+    for k in range(MAX_CACHED_IDS + 100):
+        frame = parser.parse(f"(1.0) can0 {k:08X}#00", k)
+        assert isinstance(frame, LogFrame) and frame.arbitration_id == k
+    assert len(parser._ids) == MAX_CACHED_IDS
 
 
 def test_gzip_and_truncated_gzip(tmp_path: Path) -> None:
@@ -206,12 +267,22 @@ from aebd.logs.reader import LogReader
 class Lines(io.TextIOBase):
     # candump -L text made on the fly: a long log without a file
     def __init__(self, n):
-        self.n, self.k = n, 0
+        self.n, self.k, self.buf = n, 0, ""
     def readline(self, size=-1):
         if self.k >= self.n:
             return ""
         self.k += 1
         return f"({self.k * 0.0004:.6f}) can0 120#C3106419{self.k % 65536:04X}0000\\n"
+    def read(self, size=-1):
+        # at most size characters, as TextIO.read does (the reader reads blocks)
+        while size < 0 or len(self.buf) < size:
+            line = self.readline()
+            if not line:
+                break
+            self.buf += line
+        cut = len(self.buf) if size < 0 else size
+        out, self.buf = self.buf[:cut], self.buf[cut:]
+        return out
 
 n = int(sys.argv[1])
 reader = LogReader(Path("<generated>"), text=Lines(n))
