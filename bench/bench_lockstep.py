@@ -1,13 +1,16 @@
-"""Lockstep speed as a multiple of real time: in process (virtual bus) and across processes.
+"""Lockstep speed as a multiple of real time: in process (PairBus, virtual) and across processes.
 
     .venv/bin/python bench/bench_lockstep.py [--scenario paper_partial] [--repeat 3]
 
 In process: hil_sim's lockstep runner and aebd's BusClockServer (pumped through the
-``after_clock`` hook) on one python-can ``virtual`` bus, one thread (target >= 20x).
+``after_clock`` hook) in one thread, on hil_sim's :class:`~hil_sim.pairbus.PairBus` (two
+endpoints joined by deques, the message handed over, not copied; target >= 20x), and for
+comparison on python-can's ``virtual`` bus (a deep copy and a locked queue per frame).
 Across processes: ``aebd run --clock bus`` spawned, hil_sim in this process, python-can
 ``udp_multicast`` on this host with hop_limit=0 and a fresh group (target >= 5x).
 Also printed: the simulator alone (models + sensor encoding, no bus) and the controller
-alone (ControlCycle.on_frame + run on recorded frames), per 2 ms tick.
+alone (ControlCycle.on_frame + run on recorded frames), per 2 ms tick; the in-process figure
+minus these two is the runner, the daemon's bus glue and the bus. Best of ``--repeat`` runs.
 """
 
 from __future__ import annotations
@@ -17,9 +20,11 @@ import tempfile
 import time
 import uuid
 from pathlib import Path
+from typing import Literal
 
 import can
 
+from aebd import native
 from aebd.codec import AebBrakeCmd, load_database
 from aebd.config import AebdConfig
 from aebd.runtime.cycle import ControlCycle
@@ -27,6 +32,7 @@ from aebd.runtime.lockstep import BusClockServer
 from hil_sim.buses import unique_udp_bus
 from hil_sim.closed_loop import run_closed_loop
 from hil_sim.lockstep import run_lockstep
+from hil_sim.pairbus import PairBus
 from hil_sim.scenario import TICK_S, load_scenario
 from hil_sim.simulation import Simulation
 
@@ -62,11 +68,17 @@ def controller_alone(name: str) -> float:
     return (time.perf_counter() - t0) / len(frames) * 1e6
 
 
-def in_process(name: str) -> tuple[float, float]:
-    """(x real time, us per tick) of the in-process closed loop."""
+def _bus_pair(kind: Literal["pair", "virtual"]) -> tuple[can.BusABC, can.BusABC]:
+    """(simulator side, controller side): hil_sim's PairBus or python-can ``virtual``."""
+    if kind == "pair":
+        return PairBus.pair("bench")
     ch = f"bench-{uuid.uuid4().hex}"
-    sim_bus = can.Bus(interface="virtual", channel=ch)
-    aebd_bus = can.Bus(interface="virtual", channel=ch)
+    return can.Bus(interface="virtual", channel=ch), can.Bus(interface="virtual", channel=ch)
+
+
+def in_process(name: str, kind: Literal["pair", "virtual"] = "pair") -> tuple[float, float]:
+    """(x real time, us per tick) of the in-process closed loop on bus ``kind``."""
+    sim_bus, aebd_bus = _bus_pair(kind)
     server = BusClockServer(ControlCycle(AebdConfig(), DB), aebd_bus)
     sim = Simulation(load_scenario(name), DB)
     t0 = time.perf_counter()
@@ -75,7 +87,7 @@ def in_process(name: str) -> tuple[float, float]:
     sim_bus.shutdown()
     aebd_bus.shutdown()
     if log.error:
-        raise SystemExit(f"in-process run failed: {log.error}")
+        raise SystemExit(f"in-process run ({kind}) failed: {log.error}")
     return sim.tick * TICK_S / wall, wall / sim.tick * 1e6
 
 
@@ -96,16 +108,19 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     name = args.scenario
+    print(native.describe())
     print(f"scenario {name}, 2 ms ticks, best of {args.repeat}")
     sim_us = min(sim_alone(name) for _ in range(args.repeat))
     ctl_us = min(controller_alone(name) for _ in range(args.repeat))
     print(f"simulator alone (no bus):           {sim_us:7.1f} us/tick")
     print(f"controller alone (ControlCycle):    {ctl_us:7.1f} us/tick")
-    ip = max((in_process(name) for _ in range(args.repeat)), key=lambda r: r[0])
+    ip = max((in_process(name, "pair") for _ in range(args.repeat)), key=lambda r: r[0])
     print(
-        f"in process, virtual bus:            {ip[1]:7.1f} us/tick = {ip[0]:5.1f}x real time "
+        f"in process, PairBus:                {ip[1]:7.1f} us/tick = {ip[0]:5.1f}x real time "
         f"(target >= 20x)"
     )
+    iv = max((in_process(name, "virtual") for _ in range(args.repeat)), key=lambda r: r[0])
+    print(f"in process, python-can virtual bus: {iv[1]:7.1f} us/tick = {iv[0]:5.1f}x real time")
     xp = max((across_processes(name) for _ in range(args.repeat)), key=lambda r: r[0])
     print(
         f"across processes, udp_multicast:    {xp[1]:7.1f} us/tick = {xp[0]:5.1f}x real time "

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import can
 
-from aebd.codec import SimClock
+from aebd.codec import CanFrame, SimClock
 from aebd.logs import Recorder
 from hil_sim.runlog import ControllerFrames, RunLog
 from hil_sim.scenario import TICK_S
@@ -47,8 +47,9 @@ class LockstepOptions:
 DEFAULT_OPTIONS = LockstepOptions()
 
 
-def _msg(arbitration_id: int, data: bytes) -> can.Message:
-    return can.Message(arbitration_id=arbitration_id, data=data, is_extended_id=False)
+def _msg(frame: CanFrame) -> can.Message:
+    """A new message for every send: a bus may keep the object it is given (PairBus does)."""
+    return can.Message(arbitration_id=frame.arbitration_id, data=frame.data, is_extended_id=False)
 
 
 def run_lockstep(
@@ -76,29 +77,35 @@ def run_lockstep(
     try:
         while not sim.finished:
             k = sim.tick
-            sensor = [_msg(f.arbitration_id, f.data) for f in sim.sensor_frames()]
-            clock_frame = enc_clock(SimClock(k, PERIOD_US))
-            clock = _msg(clock_frame.arbitration_id, clock_frame.data)
-            for m in sensor:
-                send(m)
-            send(clock)
+            sensor = sim.sensor_frames()
+            clock = enc_clock(SimClock(k, PERIOD_US))
+            for f in sensor:
+                send(_msg(f))
+            send(_msg(clock))
             if recorder is not None:
                 t_bus = k * TICK_S
-                for m in sensor:
-                    recorder.tx(m.arbitration_id, bytes(m.data), t_bus)
-                recorder.tx(clock.arbitration_id, bytes(clock.data), t_bus)
+                for f in sensor:
+                    recorder.tx(f.arbitration_id, f.data, t_bus)
+                recorder.tx(clock.arbitration_id, clock.data, t_bus)
             if after_clock is not None:
                 after_clock()
             retries = 0
             first = answered < 0
             # Before the first answer: wall time (daemon starting); after: retries only, so
-            # that a descheduled simulator on a loaded machine does not give up early.
-            give_up = time.monotonic() + options.startup_timeout_s
-            deadline = time.monotonic() + options.timeout_s
+            # that a descheduled simulator on a loaded machine does not give up early. The
+            # clock is read only when the answer is not there yet (in process it always is).
+            give_up = 0.0
+            deadline: float | None = None
             cmd = None
             while cmd is None:
-                remaining = deadline - time.monotonic()
-                msg = recv(timeout=remaining) if remaining > 0.0 else None
+                msg = recv(timeout=0.0)
+                if msg is None:
+                    if deadline is None:
+                        now = time.monotonic()
+                        give_up = now + options.startup_timeout_s
+                        deadline = now + options.timeout_s
+                    remaining = deadline - time.monotonic()
+                    msg = recv(timeout=remaining) if remaining > 0.0 else None
                 if msg is None:
                     now = time.monotonic()
                     if controller_alive is not None and not controller_alive():
@@ -107,9 +114,9 @@ def run_lockstep(
                         log.clock_retries += retries
                         raise ControllerTimeoutError(k, retries)
                     if first:
-                        for m in sensor:
-                            send(m)
-                    send(clock)
+                        for f in sensor:
+                            send(_msg(f))
+                    send(_msg(clock))
                     if after_clock is not None:
                         after_clock()
                     retries += 1

@@ -55,9 +55,15 @@ def add_sample(
     first = 0
     while first < n and (times[first] < oldest_s or n + 1 - first > MAX_LEAD_SAMPLES):
         first += 1
+    # slice + concatenation: half the cost of (*times[first:], time_s) when compiled (the
+    # unpacking goes through a list), which is why RUF005 is silenced here
+    accels = history.accels_mps2
     if first:
-        return LeadHistory((*times[first:], time_s), (*history.accels_mps2[first:], accel_mps2))
-    return LeadHistory((*times, time_s), (*history.accels_mps2, accel_mps2))
+        return LeadHistory(
+            times[first:] + (time_s,),  # noqa: RUF005
+            accels[first:] + (accel_mps2,),  # noqa: RUF005
+        )
+    return LeadHistory(times + (time_s,), accels + (accel_mps2,))  # noqa: RUF005
 
 
 @dataclass(frozen=True, slots=True, init=False)

@@ -63,8 +63,10 @@ def step(state: LeadState, t_s: float, dt_s: float, params: LeadParams) -> LeadS
     while seg_idx + 1 < len(params.segments) and params.segments[seg_idx + 1].start_s <= t_s:
         seg_idx += 1
         done = False
-    st = LeadState(state.position_m, state.speed_mps, state.accel_mps2, seg_idx, done)
-    target = target_accel_mps2(st, params)
+    current = state  # with the segment in force at t_s (a new record only if it changed)
+    if seg_idx != state.segment or done != state.segment_done:
+        current = LeadState(state.position_m, state.speed_mps, state.accel_mps2, seg_idx, done)
+    target = target_accel_mps2(current, params)
     if seg_idx >= 0 and not done and target == 0.0:
         seg = params.segments[seg_idx]
         done = seg.until_speed_mps is not None

@@ -1,13 +1,15 @@
-"""In-process closed loop: hil_sim's lockstep runner + aebd's BusClockServer on a virtual bus.
+"""In-process closed loop: hil_sim's lockstep runner + aebd's BusClockServer on one bus.
 
 Tests may import both sides (tests are not hil_sim). The daemon side is pumped in the same
-thread through the runner's ``after_clock`` hook, deterministically.
+thread through the runner's ``after_clock`` hook, deterministically. The bus is hil_sim's
+:class:`~hil_sim.pairbus.PairBus` (fast, single thread), or python-can's ``virtual`` bus with
+``bus="virtual"`` (the real python-can path; both give the same commands bit for bit).
 """
 
 from __future__ import annotations
 
 import uuid
-from typing import Any
+from typing import Any, Literal
 
 import can
 
@@ -16,26 +18,43 @@ from aebd.config import parse_config
 from aebd.runtime.cycle import ControlCycle
 from aebd.runtime.lockstep import BusClockServer
 from hil_sim.daemon import merged_config
+from hil_sim.pairbus import PairBus
 from hil_sim.scenario import Scenario, load_scenario
 from hil_sim.session import RunResult, run_scenario
 
 DB = load_database()
 
 
-def run_in_process(scenario: Scenario | str, aebd_doc: dict[str, Any] | None = None) -> RunResult:
-    sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
-    doc = merged_config(aebd_doc or {}, sc.aebd_config_doc())
-    config = parse_config(doc, source="<test>")
+InProcessBus = Literal["pair", "virtual"]
+
+
+def open_bus_pair(bus: InProcessBus = "pair") -> tuple[can.BusABC, can.BusABC, str]:
+    """(simulator side, controller side, name) of a fresh in-process bus."""
+    if bus == "pair":
+        sim_bus, aebd_bus = PairBus.pair("cl")
+        return sim_bus, aebd_bus, "pair:cl"
     channel = f"cl-{uuid.uuid4().hex}"
     sim_bus = can.Bus(interface="virtual", channel=channel)
     aebd_bus = can.Bus(interface="virtual", channel=channel)
+    return sim_bus, aebd_bus, f"virtual:{channel}"
+
+
+def run_in_process(
+    scenario: Scenario | str,
+    aebd_doc: dict[str, Any] | None = None,
+    bus: InProcessBus = "pair",
+) -> RunResult:
+    sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
+    doc = merged_config(aebd_doc or {}, sc.aebd_config_doc())
+    config = parse_config(doc, source="<test>")
+    sim_bus, aebd_bus, bus_name = open_bus_pair(bus)
     try:
         server = BusClockServer(ControlCycle(config, DB), aebd_bus)
         return run_scenario(
             sc,
             sim_bus,
             "lockstep",
-            bus_name=f"virtual:{channel}",
+            bus_name=bus_name,
             db=DB,
             after_clock=lambda: server.poll(0.0),
         )

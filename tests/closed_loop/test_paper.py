@@ -1,4 +1,7 @@
-"""The paper's two scenarios in closed loop with the real controller (in process, virtual bus).
+"""The paper's two scenarios in closed loop with the real controller, in process.
+
+On hil_sim's PairBus; the partial-braking scenario also over python-can's ``virtual`` bus, which
+must give the same commands bit for bit.
 
 Acceptance checks from the paper (section 3, Fig. 11/12). When one fails, the message says
 what the controller did (states, pressures, TTC*), for whoever fixes the controller.
@@ -12,7 +15,7 @@ import numpy as np
 import pytest
 
 from aebd.core.types import AebState
-from closed_loop.harness import describe, run_in_process
+from closed_loop.harness import InProcessBus, describe, run_in_process
 from hil_sim.report import arrays
 from hil_sim.session import RunResult
 
@@ -24,8 +27,8 @@ pytestmark = pytest.mark.slow
 
 
 @functools.cache
-def partial() -> RunResult:
-    return run_in_process("paper_partial")
+def partial(bus: InProcessBus = "pair") -> RunResult:
+    return run_in_process("paper_partial", bus=bus)
 
 
 @functools.cache
@@ -45,10 +48,22 @@ def _statuses(res: RunResult) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return t, state, ttc
 
 
-def test_partial_runs_to_the_end_without_collision() -> None:
-    rep = partial().report
-    assert rep["completed"] and rep["error"] is None
-    assert not rep["collision"], describe(partial())
+@pytest.mark.parametrize("bus", ["pair", "virtual"])
+def test_partial_runs_to_the_end_without_collision(bus: InProcessBus) -> None:
+    res = partial(bus)
+    assert res.log.bus.startswith(f"{bus}:")
+    assert res.report["completed"] and res.report["error"] is None
+    assert not res.report["collision"], describe(res)
+
+
+def test_partial_same_commands_bit_for_bit_on_pair_bus_and_python_can_virtual_bus() -> None:
+    pair, virtual = partial("pair").log, partial("virtual").log
+    assert len(pair.cmd_hex) == 5000
+    assert pair.cmd_hex == virtual.cmd_hex
+    assert pair.status_ticks == virtual.status_ticks and pair.statuses == virtual.statuses
+    assert (pair.clock_retries, pair.duplicate_cmds, pair.bad_frames) == (0, 0, 0)
+    assert (virtual.clock_retries, virtual.duplicate_cmds, virtual.bad_frames) == (0, 0, 0)
+    assert partial("pair").sim.trace == partial("virtual").sim.trace
 
 
 def test_partial_braking_starts_near_the_papers_2_5_s() -> None:

@@ -68,7 +68,7 @@ def test_paper_full_across_processes_over_udp_multicast(tmp_path: Path) -> None:
     assert rep["completed"] and not rep["collision"]
     assert rep["brake_cmd_count"] == 3000
     assert code == 0, (tmp_path / "aebd.log").read_text()[-2000:]
-    # Same controller, same inputs: the same commands, bit for bit, as over the virtual bus
+    # Same controller, same inputs: the same commands, bit for bit, as in process
     # (unless a lost frame had to be re-sent across the tick, which the report counts).
     local = run_in_process("paper_full").report
     if rep["clock_retries"] == 0:
