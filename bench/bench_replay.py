@@ -1,13 +1,14 @@
 """Replay throughput, peak memory and the recorder's per-call cost; prints figures.
 
-    .venv/bin/python bench/bench_replay.py [--ticks 300000] [--log FILE] [--profile]
+    .venv/bin/python bench/bench_replay.py [--ticks 300000] [--log FILE] [--repeat 3] [--profile]
 
 A 10-minute lockstep log (300 000 ticks of 2 ms, about 1.6 M frames) is synthesised with
 the shared encoder and a real ControlCycle answering (``aebd.replay.synth``), unless
 ``--log`` names an existing log. Then:
 
 * replay throughput: frames/s, cycles/s and the multiple of real time, in-process, with
-  ``--compare`` (the regression-test configuration);
+  ``--compare`` (the regression-test configuration), best of ``--repeat`` runs (the machine
+  is shared: the fastest run is the cost of the code, the others add the neighbours);
 * peak memory: max RSS of ``aebd replay --compare`` in a child process, for the full log and
   a tenth of it (flat memory: the two should be close);
 * recorder: mean cost of ``Recorder.rx()`` per call, and the wake-up lateness of a 500 Hz
@@ -170,6 +171,7 @@ def main() -> int:
     parser.add_argument("--ticks", type=int, default=300_000)
     parser.add_argument("--log", type=Path, default=None, help="replay this log instead")
     parser.add_argument("--profile", action="store_true", help="print the top functions")
+    parser.add_argument("--repeat", type=int, default=3, help="replay runs (the best counts)")
     args = parser.parse_args()
     print(native.describe())
     with tempfile.TemporaryDirectory() as tmp_name:
@@ -191,13 +193,16 @@ def main() -> int:
         db = load_database()
         config = AebdConfig()
         profiler = cProfile.Profile() if args.profile else None
-        t0 = time.perf_counter()
-        if profiler is not None:
-            profiler.enable()
-        outcome = replay_file(log, config, db, compare=True)
-        if profiler is not None:
-            profiler.disable()
-        wall_s = time.perf_counter() - t0
+        walls_s: list[float] = []
+        for _ in range(max(args.repeat, 1)):
+            t0 = time.perf_counter()
+            if profiler is not None:
+                profiler.enable()
+            outcome = replay_file(log, config, db, compare=True)
+            if profiler is not None:
+                profiler.disable()
+            walls_s.append(time.perf_counter() - t0)
+        wall_s = min(walls_s)  # the machine is shared: the best run is the code's cost
         s = outcome.stats
         cmp = outcome.comparison
         verdict = "match" if cmp is not None and cmp.matches else "DIVERGED"
@@ -209,7 +214,11 @@ def main() -> int:
             f"  throughput: {outcome.frames_read / wall_s:,.0f} frames/s, "
             f"{s.cycles / wall_s:,.0f} cycles/s, {wall_s / max(s.cycles, 1) * 1e6:.1f} us/cycle"
         )
-        print(f"  real-time multiple: {s.span_s / wall_s:.1f}x (target >= 100x)")
+        runs = ", ".join(f"{s.span_s / w:.0f}x" for w in walls_s)
+        print(
+            f"  real-time multiple: {s.span_s / wall_s:.1f}x, best of {len(walls_s)} "
+            f"(each: {runs}) (target >= 100x)"
+        )
         if profiler is not None:
             pstats.Stats(profiler).sort_stats("tottime").print_stats(18)
         in_cycle_s = time_in_cycle_s(log, config, db)
