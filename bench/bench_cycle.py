@@ -37,8 +37,9 @@ from aebd.codec import (
     load_database,
 )
 from aebd.config import AebdConfig
+from aebd.core import step
 from aebd.runtime.bus import AEBD_RECEIVE_IDS, open_bus
-from aebd.runtime.cycle import ControlCycle
+from aebd.runtime.cycle import ControlCycle, CoreStep
 from aebd.runtime.lockstep import BusClockServer
 from aebd.runtime.rt import set_fifo_priority
 
@@ -88,8 +89,8 @@ def main(argv: list[str] | None = None) -> int:
         warning = set_fifo_priority(args.fifo)
         print(warning or f"SCHED_FIFO priority {args.fifo}")
     db = load_database()
-    step_times = _time_core_step()
-    cycle = ControlCycle(AebdConfig(), db)
+    timed_step, step_times = _timed_core_step()
+    cycle = ControlCycle(AebdConfig(), db, core_step=timed_step)
     enc = Encoder(db)
     script = [_frames(enc, k) for k in range(args.cycles)]
     clock = time.perf_counter_ns
@@ -127,22 +128,19 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _time_core_step() -> list[int]:
-    """Wrap the core step the cycle calls, to tell the core's share from the glue's."""
-    import aebd.runtime.cycle as cycle_mod
-
-    inner = getattr(cycle_mod, "step")  # noqa: B009 - patched below, mypy-neutral
+def _timed_core_step() -> tuple[CoreStep, list[int]]:
+    """The core step wrapped in a stopwatch (given to the cycle as its ``core_step``), to
+    tell the core's share from the glue's; and the list it fills."""
     clock = time.perf_counter_ns
     times: list[int] = []
 
     def timed(*args: Any) -> Any:
         t0 = clock()
-        out = inner(*args)
+        out = step(*args)
         times.append(clock() - t0)
         return out
 
-    setattr(cycle_mod, "step", timed)  # noqa: B010
-    return times
+    return timed, times
 
 
 def _print(times: list[int], target: str) -> None:
