@@ -31,7 +31,6 @@ from .messages import ALL_MESSAGES, Message, message_name, signal_names
 FieldKind = Literal["bool", "int", "float"]
 
 _EPS: Final = 1e-9
-_KIND_CODES: Final[dict[str, int]] = {"float": 0, "bool": 1, "int": 2}
 
 
 @dataclass(frozen=True, slots=True)
@@ -65,10 +64,6 @@ class MessageTable:
     e2e: bool
     crc_prefix: bytes
     signals: tuple[SignalTable, ...]
-    #: the decoder's hot-loop view of ``signals``: (shift, mask, sign_limit, raw_min, raw_max,
-    #: scale, offset, kind) with sign_limit = cap_max + 1 for signed signals (raw values at or
-    #: above it are negative), else 0; kind 0 float, 1 bool, 2 int.
-    unpack: tuple[tuple[int, int, int, int, int, float, float, int], ...]
 
 
 @dataclass(frozen=True, slots=True)
@@ -163,19 +158,6 @@ def _message_table(dbc: Any, cls: type[Message], problems: list[str]) -> Message
         e2e=e2e,
         crc_prefix=id_prefix(msg.frame_id),
         signals=tuple(sig_tables),
-        unpack=tuple(
-            (
-                t.shift,
-                t.mask,
-                t.cap_max + 1 if t.signed else 0,
-                t.raw_min,
-                t.raw_max,
-                t.scale,
-                t.offset,
-                _KIND_CODES[t.kind],
-            )
-            for t in sig_tables
-        ),
     )
 
 

@@ -98,18 +98,19 @@ def decode_table(table: MessageTable, data: bytes) -> DecodeResult:
                 DecodeStatus.BAD_COUNTER_VALUE, None, counter, f"{table.name}: COUNTER 15"
             )
     values: list[bool | int | float] = []
-    for shift, mask, sign_limit, raw_min, raw_max, scale, offset, kind in table.unpack:
-        raw = (word >> shift) & mask
-        if sign_limit and raw >= sign_limit:
-            raw -= mask + 1
-        if raw < raw_min or raw > raw_max:
+    for s in table.signals:
+        raw = (word >> s.shift) & s.mask
+        if s.signed and raw > s.cap_max:
+            raw -= s.mask + 1
+        if raw < s.raw_min or raw > s.raw_max:
             return _out_of_range(table, word, counter)
-        if kind == 0:
-            values.append(raw * scale + offset)
-        elif kind == 1:
-            values.append(raw * scale + offset != 0)
+        kind = s.kind
+        if kind == "float":
+            values.append(raw * s.scale + s.offset)
+        elif kind == "bool":
+            values.append(raw * s.scale + s.offset != 0)
         else:
-            values.append(round(raw * scale + offset))
+            values.append(round(raw * s.scale + s.offset))
     return DecodeResult(_OK, table.cls(*values), counter)  # type: ignore[arg-type]
 
 
