@@ -21,6 +21,26 @@ FRAME_IDS: Final[dict[str, int]] = {
     "SIM_CLOCK": 0x7F0,
 }
 
+#: The identifiers only AEBD sends (AEB_BRAKE_CMD, AEB_STATUS).
+AEBD_TX_IDS: Final[frozenset[int]] = frozenset(
+    {FRAME_IDS["AEB_BRAKE_CMD"], FRAME_IDS["AEB_STATUS"]}
+)
+
+#: Lockstep: AEB_STATUS at least on every tick that is a multiple of this.
+STATUS_TICK_MODULO: Final[int] = 10
+
+
+def lockstep_time_s(tick: int, period_us: int) -> float:
+    """Lockstep: the controller's time for SIM_CLOCK ``tick``, ``k * SIM_PERIOD_US`` us in s."""
+    return tick * period_us / 1_000_000
+
+
+def lockstep_status_due(tick: int, status_period_cycles: int) -> bool:
+    """Lockstep: whether the answer to ``tick`` carries an AEB_STATUS (every tick that is a
+    multiple of 10, or of the configured status period)."""
+    return tick % STATUS_TICK_MODULO == 0 or tick % status_period_cycles == 0
+
+
 #: Messages without CRC and COUNTER.
 NO_E2E: Final[frozenset[str]] = frozenset({"SIM_CLOCK"})
 

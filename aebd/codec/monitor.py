@@ -56,7 +56,6 @@ _STALE_BITS: Final[dict[str, int]] = {
 MESSAGE_INVALID_BIT: Final = 1 << 5
 IMPERSONATION_BIT: Final = 1 << 7
 _TOLERANCE_S: Final = 1e-9
-_DEFAULT_OWN_TX: Final = frozenset({0x200, 0x210})
 _OK: Final = DecodeStatus.OK
 
 
@@ -143,7 +142,7 @@ class RxMonitor:
         self,
         db: AebDatabase,
         radar_period_s: float = 0.002,
-        own_tx_ids: Iterable[int] = _DEFAULT_OWN_TX,
+        own_tx_ids: Iterable[int] = icd.AEBD_TX_IDS,
         impersonation_hold_s: float = 1.0,
     ) -> None:
         for name, value in (

@@ -32,18 +32,16 @@ from dataclasses import dataclass, field
 from typing import Final, Literal, Protocol
 
 from aebd.codec import AebDatabase, CanFrame, SimClock, decode
+from aebd.codec.icd import FRAME_IDS, lockstep_status_due, lockstep_time_s
 from aebd.logs import AEBD_OUTPUT_IDS, LogFrame
 from aebd.replay.compare import Comparator, Where
 
 ClockMode = Literal["lockstep", "outputs", "fixed"]
 CLOCK_MODES: Final[tuple[ClockMode, ...]] = ("lockstep", "outputs", "fixed")
 
-SIM_CLOCK_ID: Final = 0x7F0
-BRAKE_CMD_ID: Final = 0x200
-STATUS_ID: Final = 0x210
-
-#: ICD: AEB_STATUS at least on every tick that is a multiple of 10.
-STATUS_TICK_MODULO: Final = 10
+SIM_CLOCK_ID: Final = FRAME_IDS["SIM_CLOCK"]
+BRAKE_CMD_ID: Final = FRAME_IDS["AEB_BRAKE_CMD"]
+STATUS_ID: Final = FRAME_IDS["AEB_STATUS"]
 
 #: At most this many input frames wait for their SIM_CLOCK; beyond, they are fed at once.
 MAX_PENDING_INPUTS: Final = 4096
@@ -283,7 +281,7 @@ class Replay:
                     self._out.rx(frame.arbitration_id, frame.data, frame.t_s)
                 last_tick, last_now_s = msg.tick, now_s
                 cycle += 1
-                status = msg.tick % STATUS_TICK_MODULO == 0 or msg.tick % self._status_every == 0
+                status = lockstep_status_due(msg.tick, self._status_every)
                 self._run_cycle(now_s, status, Where(cycle, now_s, frame.line, msg.tick))
 
     # -- outputs -----------------------------------------------------------------------
@@ -365,11 +363,6 @@ class _PendingCmd:
     cycle: int
     quiet: bool  # no input frame between the previous command and this one
     status: LogFrame | None = None
-
-
-def lockstep_time_s(tick: int, period_us: int) -> float:
-    """The ICD's ``k * SIM_PERIOD_US`` microseconds, in seconds."""
-    return tick * period_us / 1_000_000
 
 
 def status_overruns(db: AebDatabase, data: bytes, default: int) -> int:
