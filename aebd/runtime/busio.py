@@ -2,12 +2,13 @@
 
 :class:`BusIO` is shared by the monotonic and the bus-clock loop:
 
-* ``recv`` returns the next usable frame or ``None``: error frames are counted and logged
-  (rate-limited), never decoded; our own frames handed back by the bus are dropped
-  (:class:`~aebd.runtime.echo.EchoFilter` on udp_multicast; socketcan is opened with
-  ``receive_own_messages=False``, so the kernel never hands them back). ``is_rx`` is not
-  used: on socketcan it is False for every frame sent from this host (MSG_DONTROUTE), by
-  any process, i.e. for everything hil_sim sends on vcan0;
+* ``recv`` returns the next usable frame as a :class:`~aebd.codec.CanFrame` (payload as
+  ``bytes``, converted once here for the echo check and every consumer) or ``None``: error
+  frames are counted and logged (rate-limited), never decoded; our own frames handed back
+  by the bus are dropped (:class:`~aebd.runtime.echo.EchoFilter` on udp_multicast;
+  socketcan is opened with ``receive_own_messages=False``, so the kernel never hands them
+  back). ``is_rx`` is not used: on socketcan it is False for every frame sent from this
+  host (MSG_DONTROUTE), by any process, i.e. for everything hil_sim sends on vcan0;
 * ``send`` transmits :class:`~aebd.codec.CanFrame` s;
 * a bus error (``can.CanError``, ``OSError`` such as ENETDOWN when an interface goes down)
   is logged once with one line, counted, and the call returns as if nothing came; the
@@ -87,7 +88,7 @@ class BusIO:
         self.down = False
         log.warning("bus recovered after %d errors; frames flow again", self.bus_errors)
 
-    def recv(self, timeout_s: float) -> can.Message | None:
+    def recv(self, timeout_s: float) -> CanFrame | None:
         """The next usable received frame, waiting up to ``timeout_s`` for the first one."""
         bus = self._bus
         echo = self._echo
@@ -105,11 +106,12 @@ class BusIO:
             if msg.is_error_frame:
                 self._error_frame()
                 continue
-            if echo.enabled and echo.is_echo(msg.arbitration_id, bytes(msg.data)):
+            frame = CanFrame(msg.arbitration_id, bytes(msg.data))
+            if echo.enabled and echo.is_echo(frame.arbitration_id, frame.data):
                 self.own_frames_dropped += 1
                 continue
             self.rx_frames += 1
-            return msg
+            return frame
 
     def _error_frame(self) -> None:
         self.error_frames += 1

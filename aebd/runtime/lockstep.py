@@ -28,6 +28,7 @@ from collections.abc import Callable
 import can
 
 from aebd.codec import CanFrame, DecodeStatus, SimClock, decode
+from aebd.codec.icd import lockstep_status_due, lockstep_time_s
 from aebd.runtime.bus import SIM_CLOCK_ID
 from aebd.runtime.busio import BusIO
 from aebd.runtime.cycle import ControlCycle
@@ -36,9 +37,6 @@ from aebd.runtime.recording import FrameRecorder
 from aebd.runtime.stop import StopSignal
 
 log = logging.getLogger("aebd")
-
-#: ICD: AEB_STATUS at least on every tick that is a multiple of 10.
-STATUS_TICK_MODULO = 10
 
 
 class BusClockServer:
@@ -59,7 +57,7 @@ class BusClockServer:
         self._recorder = recorder
         n = status_period_cycles or cycle.config.runtime.status_period_cycles
         self._status_every = max(1, int(n))
-        self._pending: list[tuple[int, bytes]] = []
+        self._pending: list[CanFrame] = []
         self.last_tick: int | None = None
         self.last_now_s: float | None = None
         self._last_frames: list[CanFrame] = []
@@ -80,15 +78,15 @@ class BusClockServer:
         has been answered or nothing more is pending.
         """
         io = self.io
-        msg = io.recv(timeout_s)
+        frame = io.recv(timeout_s)
         pending = self._pending
-        while msg is not None:
-            if msg.arbitration_id == SIM_CLOCK_ID:
-                if self._on_clock(bytes(msg.data)):
+        while frame is not None:
+            if frame.arbitration_id == SIM_CLOCK_ID:
+                if self._on_clock(frame.data):
                     return True
             else:
-                pending.append((msg.arbitration_id, bytes(msg.data)))
-            msg = io.recv(0.0)
+                pending.append(frame)
+            frame = io.recv(0.0)
         return False
 
     def _on_clock(self, data: bytes) -> bool:
@@ -122,7 +120,7 @@ class BusClockServer:
                 k,
             )
             self.cycle.reset()
-        now_s = (k * clock.period_us) / 1_000_000
+        now_s = lockstep_time_s(k, clock.period_us)
         self.serve_tick(k, now_s)
         return True
 
@@ -130,12 +128,12 @@ class BusClockServer:
         """Consume the pending frames at ``now_s``, run one cycle, send and remember it."""
         cycle = self.cycle
         rec = self._recorder
-        for arbitration_id, data in self._pending:
-            cycle.on_frame(arbitration_id, data, now_s)
+        for frame in self._pending:
+            cycle.on_frame(frame.arbitration_id, frame.data, now_s)
             if rec is not None:
-                rec.rx(arbitration_id, data, now_s)
+                rec.rx(frame.arbitration_id, frame.data, now_s)
         self._pending.clear()
-        send_status = k % STATUS_TICK_MODULO == 0 or k % self._status_every == 0
+        send_status = lockstep_status_due(k, self._status_every)
         frames = cycle.run(now_s, send_status)
         self.io.send(frames, now_s)
         self.last_tick = k

@@ -106,16 +106,15 @@ class MonotonicLoop:
         rec = self._recorder
         clock = time.monotonic_ns
         budget = MAX_FRAMES_PER_CYCLE
-        msg = io.recv(0.0)
-        while msg is not None:
+        frame = io.recv(0.0)
+        while frame is not None:
             t_s = self.now_s(clock())
-            if msg.arbitration_id == SIM_CLOCK_ID:
+            if frame.arbitration_id == SIM_CLOCK_ID:
                 self.sim_clock_ignored += 1  # ICD: a monotonic daemon ignores SIM_CLOCK
             else:
-                data = bytes(msg.data)
-                cycle.on_frame(msg.arbitration_id, data, t_s)
+                cycle.on_frame(frame.arbitration_id, frame.data, t_s)
                 if rec is not None:
-                    rec.rx(msg.arbitration_id, data, t_s)
+                    rec.rx(frame.arbitration_id, frame.data, t_s)
             budget -= 1
             if budget == 0:
                 self.drain_capped += 1
@@ -127,7 +126,7 @@ class MonotonicLoop:
                         self.drain_capped,
                     )
                 return
-            msg = io.recv(0.0)
+            frame = io.recv(0.0)
 
     def run_once(self, deadline_ns: int) -> int:
         """One cycle for ``deadline_ns`` (already reached); return the next deadline."""
