@@ -84,20 +84,32 @@ def _extension_present(module: str) -> bool:
     return any(Path(f"{stem}{s}").is_file() for s in importlib.machinery.EXTENSION_SUFFIXES)
 
 
-def stale_reason(build_info: Path = BUILD_INFO) -> str | None:
-    """Why the compiled modules must not be used, or None if they match their sources."""
+def changed_since_build(build_info: Path = BUILD_INFO) -> list[str] | None:
+    """The modules whose source no longer has the hash the build recorded (also those the
+    record lacks), or None without a readable record. A module without its source (an
+    installed build) has nothing to be stale against and is not listed."""
     try:
         recorded = json.loads(build_info.read_text(encoding="utf-8"))["sources"]
     except (OSError, ValueError, KeyError, TypeError):
-        return "no readable build record (aebd/native_build.json)"
+        return None
+    changed = []
     for module in MODULES:
-        if not _extension_present(module):
-            continue
         try:
             now = source_hash(source_path(module))
         except OSError:
-            continue  # an installed build without sources: nothing to be stale against
+            continue
         if recorded.get(module) != now:
+            changed.append(module)
+    return changed
+
+
+def stale_reason(build_info: Path = BUILD_INFO) -> str | None:
+    """Why the compiled modules must not be used, or None if they match their sources."""
+    changed = changed_since_build(build_info)
+    if changed is None:
+        return "no readable build record (aebd/native_build.json)"
+    for module in changed:
+        if _extension_present(module):
             return f"{source_path(module).relative_to(PACKAGE_DIR.parent)} changed since the build"
     return None
 

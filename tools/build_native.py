@@ -11,7 +11,6 @@ is an accelerator, not a requirement. See docs/performance.md.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import shutil
 import subprocess
@@ -23,15 +22,11 @@ ROOT = Path(__file__).resolve().parents[1]
 os.environ["AEBD_PURE"] = "1"  # this process must not import the build it replaces
 sys.path.insert(0, str(ROOT))
 
-from aebd.native import BUILD_INFO, MODULES, source_hash, source_path  # noqa: E402
+from aebd.native import BUILD_INFO, MODULES, changed_since_build  # noqa: E402
 
 
 def up_to_date() -> bool:
-    try:
-        recorded = json.loads(BUILD_INFO.read_text(encoding="utf-8"))["sources"]
-    except (OSError, ValueError, KeyError, TypeError):
-        return False
-    return all(recorded.get(m) == source_hash(source_path(m)) for m in MODULES)
+    return changed_since_build() == []
 
 
 def clean() -> int:

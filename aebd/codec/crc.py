@@ -35,31 +35,29 @@ _TABLE: Final = _table()
 COMPILED: Final = not __file__.endswith((".py", ".pyc"))
 
 
+def _table_update(crc: int, data: bytes, start: int) -> int:
+    """The CRC register after feeding ``data[start:]`` to it, by table lookup."""
+    for i in range(start, len(data)):
+        crc = _TABLE[crc ^ data[i]]
+    return crc
+
+
 def crc8_table(data: bytes) -> int:
     """CRC-8/SAE-J1850 of ``data`` by table lookup (the compiled path)."""
-    crc = 0xFF
-    for i in range(len(data)):
-        crc = _TABLE[crc ^ data[i]]
-    return crc ^ 0xFF
+    return _table_update(0xFF, data, 0) ^ 0xFF
+
+
+def crc8_of_parts(head: bytes, data: bytes, start: int) -> int:
+    """CRC-8/SAE-J1850 of ``head + data[start:]``: compiled, the table over both parts
+    without building that; interpreted, ``anycrc`` over the concatenation."""
+    if not COMPILED:
+        return int(_MODEL.calc(head + data[start:]))
+    return _table_update(_table_update(0xFF, head, 0), data, start) ^ 0xFF
 
 
 def crc8_sae_j1850(data: bytes) -> int:
     """CRC-8/SAE-J1850 of ``data``: the table when compiled, else ``anycrc``."""
-    if COMPILED:
-        return crc8_table(data)
-    return int(_MODEL.calc(data))
-
-
-def crc8_of_parts(head: bytes, data: bytes, start: int) -> int:
-    """CRC-8/SAE-J1850 of ``head + data[start:]``, without building that (compiled)."""
-    if not COMPILED:
-        return int(_MODEL.calc(head + data[start:]))
-    crc = 0xFF
-    for i in range(len(head)):
-        crc = _TABLE[crc ^ head[i]]
-    for i in range(start, len(data)):
-        crc = _TABLE[crc ^ data[i]]
-    return crc ^ 0xFF
+    return crc8_of_parts(b"", data, 0)
 
 
 def id_prefix(arbitration_id: int) -> bytes:
@@ -69,4 +67,4 @@ def id_prefix(arbitration_id: int) -> bytes:
 
 def e2e_crc(arbitration_id: int, data: bytes | bytearray | memoryview) -> int:
     """The CRC byte the ICD requires for a frame with this id and payload (byte 0 ignored)."""
-    return crc8_sae_j1850(id_prefix(arbitration_id) + bytes(data[1:8]))
+    return crc8_of_parts(id_prefix(arbitration_id), bytes(data[:8]), 1)
