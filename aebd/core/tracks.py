@@ -480,11 +480,22 @@ def select_lead(
             del new[tr.track_id]
 
     lead_id = state.lead_id
+    fp = params.filter
+    filt = state.lead_filter
+    # the lead's (or the just-lost lead's) filter predicted to now: a track of the same
+    # object continues the lead's confirmation (a slot swap, a second reflection point)
+    lead_pred = (
+        predict_to(fp, filt, now_s)
+        if filt is not None and now_s - state.lead_t_s <= params.track_timeout_s
+        else None
+    )
     best: TrackMemory | None = None
     current: TrackMemory | None = None
     for m in new.values():
         is_lead = m.track_id == lead_id
-        if not _eligible(params, m, is_lead, kappa, now_s):
+        if not _eligible(params, m, is_lead, kappa, now_s) and not (
+            lead_pred is not None and _continues_lead(params, m, lead_pred, kappa, now_s)
+        ):
             continue
         if is_lead:
             current = m
@@ -498,8 +509,6 @@ def select_lead(
         best = current
 
     memories = tuple(new[k] for k in sorted(new))
-    fp = params.filter
-    filt = state.lead_filter
     # the lead's slot missed this scan (not reported, not invalid): it coasts on the
     # prediction unless another eligible track is nearer by the hand-over margin
     lead_mem = new.get(lead_id)
@@ -544,11 +553,7 @@ def select_lead(
     if best.track_id == lead_id and filt is not None:
         filt = update(fp, filt, now_s, best.long_dist_m, best.rel_speed_mps)
         reason = "same_lead"
-    elif (
-        filt is not None
-        and now_s - state.lead_t_s <= params.track_timeout_s
-        and _same_object(params, filt, best, now_s)
-    ):
+    elif filt is not None and lead_pred is not None and _near(params, lead_pred, best):
         filt = update(fp, filt, now_s, best.long_dist_m, best.rel_speed_mps)
         reason = "id_swap"
     else:
@@ -570,10 +575,27 @@ def select_lead(
     )
 
 
-def _same_object(
-    params: TrackSelectorParams, filt: LeadFilterState, m: TrackMemory, now_s: float
+def _continues_lead(
+    params: TrackSelectorParams,
+    m: TrackMemory,
+    lead_pred: LeadFilterState,
+    curvature_pm: float,
+    now_s: float,
 ) -> bool:
-    pred = predict_to(params.filter, filt, now_s)
+    """Whether a track not eligible on its own history (too new, or a stationary object not
+    yet confirmed) is the lead's object: reported now, in range, inside the corridor the
+    lead keeps, and where the lead's filter predicts it (gap and relative speed)."""
+    if m.last_t_s != now_s:
+        return False
+    x = m.long_dist_m
+    if not (params.min_range_m <= x <= params.max_range_m):
+        return False
+    dy = m.lat_dist_m - path_offset_m(params, curvature_pm, x)
+    half = params.keep_half_width_m
+    return -half <= dy <= half and _near(params, lead_pred, m)
+
+
+def _near(params: TrackSelectorParams, pred: LeadFilterState, m: TrackMemory) -> bool:
     dg = m.long_dist_m - pred.gap_m
     dv = m.rel_speed_mps - pred.rel_speed_mps
     return (

@@ -44,14 +44,12 @@ NOT_ON_THE_CAR = {
     (KONA, "aeb_switch_off"): "AEB switch",
 }
 
-#: (car, scenario) -> what differs from the ICD run (found, to be looked at on aebd's side).
-#: (Toyota noisy_radar is no longer here: the radar tracks are one group for staleness.)
-KNOWN = {
-    (TOYOTA, "stationary_target"): "FULL for 0.46 s at 6.0 s, creeping at 4 m from the "
-    "stopped car (TTC* 1.9 s with a held relative acceleration of a few mm/s^2: ACCEL_X's "
-    "grid, now read with its sign, reads a coasting ego as -0.006 instead of +0.006 m/s^2); "
-    "the ICD run creeps to 2.3 m in PARTIAL",
-}
+#: (car, scenario) -> what differs from the ICD run (found, to be looked at on aebd's side),
+#: run as strict xfails. None now: Toyota noisy_radar left when the radar tracks became one
+#: group for staleness; Toyota stationary_target (lead lost for 0.6 s twice while the radar
+#: moved the stopped car to new slots, then FULL at 6.0 s) when a track where the lead's
+#: filter predicts it continued the lead's confirmation (docs/tracks.md, rule 7).
+KNOWN: dict[tuple[str, str], str] = {}
 
 
 @cache

@@ -202,6 +202,38 @@ def test_id_swap_keeps_the_filter_and_is_not_a_lead_change() -> None:
     assert abs(log[P.confirm_samples - 1][1].rel_accel_mps2 - accel_before) < 0.5
 
 
+def test_a_stationary_lead_moved_to_another_slot_stays_the_lead_without_a_gap() -> None:
+    """The Toyota radar reassigns a stopped car to a new slot (flagged new) while the ego
+    brakes towards it: the new slot carries the lead's confirmation on (it is where the
+    lead's filter predicts it), instead of a full stationary_confirm_s without a lead."""
+    car = Obj(4, 45.0, 0.1, 0.0)
+    w = World(10.0, [car])
+    w.run(1.5)
+    assert w.log[-1][1].track_id == 4
+    changes = w.state.lead_changes
+    car.valid = False
+    w.objs.append(Obj(11, car.x_m, car.y_m + 0.2, 0.0, new_track=True))
+    log = w.run(1.0)
+    assert all(s.lead_valid and s.track_id == 11 for _, s in log)
+    assert log[0][1].reason == "id_swap"
+    assert w.state.lead_changes == changes
+
+
+def test_a_stationary_object_elsewhere_does_not_inherit_the_lead() -> None:
+    """Only the lead's own object continues it: a stopped object 5 m beyond the lost lead
+    (outside same_object_gap_m) waits for its own stationary_confirm_s."""
+    car = Obj(4, 45.0, 0.1, 0.0)
+    w = World(10.0, [car])
+    w.run(1.5)
+    car.valid = False
+    w.objs.append(Obj(11, car.x_m + 5.0, 0.0, 0.0, new_track=True))
+    log = w.run(1.5)
+    t_new = first_time(log, 11)
+    assert t_new is not None
+    assert t_new - log[0][0] >= P.stationary_confirm_s - 1e-9
+    assert not log[0][1].lead_valid
+
+
 def test_duplicate_slots_of_one_object_do_not_flip_the_lead() -> None:
     # the Toyota radar often reports one car in two slots with almost the same values
     w = World(20.0, [Obj(2, 30.0, 0.0, 18.0), Obj(8, 30.05, 0.04, 18.0)])
