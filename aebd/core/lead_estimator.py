@@ -4,10 +4,17 @@ One estimator for every radar (issue 15): the 3-state Kalman filter of
 :mod:`aebd.core.lead_filter`, run on the *lead's own* motion with the ego's measured motion
 as a known input. Per control cycle (:func:`estimate_lead`):
 
-1. **Ego odometry.** The ego's position is integrated from ``ego_speed_mps`` (trapezoid per
-   cycle) and kept, with speed and acceleration, over the assumed radar latency plus a
-   margin (:data:`EGO_HISTORY_MARGIN_S`), so that the ego's motion at any recent instant is
-   known (linear interpolation).
+1. **Ego odometry.** The ego's speed change and position are integrated from its measured
+   acceleration ``ego_accel_mps2`` (trapezoid per cycle, from ``ego_speed_mps`` at the first
+   cycle) and kept over the assumed radar latency plus a margin
+   (:data:`EGO_HISTORY_MARGIN_S`), so that the ego's motion at any recent instant is known
+   (linear interpolation). Why the accelerometer and not the speed signal: a car's ego speed
+   is often its wheels' (the Kona's: their mean), which under braking runs ahead of the car
+   by the tyres' slip (0.75 m/s after 0.4 s at 5 m/s^2 in the Kona closed loop: the filter
+   took it for the lead braking 1.9 m/s^2 harder than it did); an accelerometer's noise
+   integrates away over a radar interval, and a constant offset of it (pitch, grade)
+   appears in the lead's estimated acceleration and in the ego's alike, so it cancels in the
+   relative acceleration TTC* uses.
 2. **Dating.** A new radar sample (``lead_sample_time_s`` later than the last one) is dated
    ``lead_sample_time_s - latency_s`` (the ICD frame has no timestamp; the latency is a
    configuration value).
@@ -23,6 +30,9 @@ as a known input. Per control cycle (:func:`estimate_lead`):
 4. **Prediction to now.** Between samples and over the latency, the estimate is the filter
    predicted to ``now_s`` with the ego's measured motion since the sample's date:
    ``gap``, ``rel_speed``, and ``rel_accel = a_lead - ego_accel_mps2``.
+
+TTC* gets the ego's acceleration as measured, or through a first-order low-pass
+(``ego_accel_filter_s``, for a car's accelerometer; the odometry integrates it unfiltered).
 
 Why the lead's own acceleration and not the relative one: the ego's acceleration is
 measured every cycle with little noise and changes far faster than any lead's (FULL is a
@@ -72,6 +82,8 @@ class LeadEstimate:
     - ``ego_x_at_filt_m``, ``ego_v_at_filt_mps``: ego odometry at ``filt.t_s``.
     - ``ego_hist``: flattened ``(t_s, x_m, v_mps, a_mps2)`` of recent cycles, oldest first.
     - ``restarts``: how many times the filter (re)started (for tests and diagnostics).
+    - ``ego_accel_f_mps2``: the ego's acceleration through ``ego_accel_filter_s`` at the
+      newest history entry (nan: none yet).
     - ``fp``/``fp_of``: the filter's parameters and the estimator parameters they were
       built from (built once, not every cycle).
     """
@@ -84,6 +96,7 @@ class LeadEstimate:
     restarts: int
     fp: LeadFilterParams | None = None
     fp_of: LeadEstimatorParams | None = None
+    ego_accel_f_mps2: float = _NAN
 
     def __init__(
         self,
@@ -95,6 +108,7 @@ class LeadEstimate:
         restarts: int,
         fp: LeadFilterParams | None = None,
         fp_of: LeadEstimatorParams | None = None,
+        ego_accel_f_mps2: float = _NAN,
     ) -> None:
         object.__setattr__(self, "filt", filt)
         object.__setattr__(self, "sample_time_s", sample_time_s)
@@ -104,6 +118,7 @@ class LeadEstimate:
         object.__setattr__(self, "restarts", restarts)
         object.__setattr__(self, "fp", fp)
         object.__setattr__(self, "fp_of", fp_of)
+        object.__setattr__(self, "ego_accel_f_mps2", ego_accel_f_mps2)
 
 
 NO_ESTIMATE: Final = LeadEstimate(None, _NAN, 0.0, 0.0, (), 0)
@@ -147,22 +162,26 @@ def _accel_var(p: LeadEstimatorParams) -> float:
 def _push_ego(
     hist: tuple[float, ...], now_s: float, v_mps: float, a_mps2: float, keep_s: float
 ) -> tuple[float, ...]:
-    """Append this cycle's ego sample (position integrated by the trapezoid rule)."""
+    """Append this cycle's ego sample: speed and position integrated from the acceleration
+    by the trapezoid rule (the first entry takes the measured speed)."""
     n = len(hist)
     if n == 0:
         return (now_s, 0.0, v_mps, a_mps2)
     t_prev = hist[n - 4]
     if now_s <= t_prev:  # the same cycle again: keep the first
         return hist
-    x = hist[n - 3] + 0.5 * (hist[n - 2] + v_mps) * (now_s - t_prev)
+    dt = now_s - t_prev
+    v_prev = hist[n - 2]
+    v = v_prev + 0.5 * (hist[n - 1] + a_mps2) * dt
+    x = hist[n - 3] + 0.5 * (v_prev + v) * dt
     oldest = now_s - keep_s
     first = 0
     # keep at least one entry at or before ``oldest``, and the cap
     while first + 4 < n and (hist[first + 4] <= oldest or n - first >= 4 * MAX_EGO_HISTORY):
         first += 4
     if first:
-        return hist[first:] + (now_s, x, v_mps, a_mps2)  # noqa: RUF005
-    return hist + (now_s, x, v_mps, a_mps2)  # noqa: RUF005
+        return hist[first:] + (now_s, x, v, a_mps2)  # noqa: RUF005
+    return hist + (now_s, x, v, a_mps2)  # noqa: RUF005
 
 
 def _ego_at(hist: tuple[float, ...], t_s: float) -> tuple[float, float, float]:
@@ -188,6 +207,20 @@ def _ego_at(hist: tuple[float, ...], t_s: float) -> tuple[float, float, float]:
     )
 
 
+def _ego_accel(tau_s: float, est: LeadEstimate, now_s: float, a_mps2: float) -> float:
+    """The ego's acceleration for TTC*: ``a_mps2`` through a first-order low-pass of time
+    constant ``tau_s`` (0: as measured), from the value at the newest history entry."""
+    hist = est.ego_hist
+    n = len(hist)
+    a_prev = est.ego_accel_f_mps2
+    if not tau_s > 0.0 or n == 0 or a_prev != a_prev:
+        return a_mps2
+    dt = now_s - hist[n - 4]
+    if not dt > 0.0:
+        return a_prev
+    return a_prev + dt / (tau_s + dt) * (a_mps2 - a_prev)
+
+
 def estimate_lead(
     p: LeadEstimatorParams,
     est: LeadEstimate,
@@ -205,6 +238,7 @@ def estimate_lead(
     fp = est.fp
     if fp is None or est.fp_of is not p:
         fp = filter_params(p)
+    a_ego = _ego_accel(p.ego_accel_filter_s, est, now_s, ego_accel_mps2)
     hist = _push_ego(
         est.ego_hist, now_s, ego_speed_mps, ego_accel_mps2, p.latency_s + EGO_HISTORY_MARGIN_S
     )
@@ -240,7 +274,7 @@ def estimate_lead(
                 filt = correct_accel(filt, z_a, _accel_var(p))
         x_f, v_f, last = x_m, v_m, sample_time_s
     if filt is None:  # unreachable (a first sample is always new); keeps the types honest
-        filt = init_filter(fp, now_s, gap_m, rel_speed_mps, rel_accel_mps2 + ego_accel_mps2)
+        filt = init_filter(fp, now_s, gap_m, rel_speed_mps, rel_accel_mps2 + a_ego)
         x_f, v_f = hist[len(hist) - 3], hist[len(hist) - 2]
     # Mean prediction to now (the covariance is not needed for the output).
     n = len(hist)
@@ -251,5 +285,5 @@ def estimate_lead(
     a_l = filt.rel_accel_mps2
     gap = filt.gap_m + dt * filt.rel_speed_mps + 0.5 * dt * dt * a_l - (x_now - x_f - v_f * dt)
     rel_v = filt.rel_speed_mps + dt * a_l - (v_now - v_f)
-    new = LeadEstimate(filt, last, x_f, v_f, hist, restarts, fp, p)
-    return new, LeadAtNow(gap if gap > 0.0 else 0.0, rel_v, a_l - ego_accel_mps2, a_l)
+    new = LeadEstimate(filt, last, x_f, v_f, hist, restarts, fp, p, a_ego)
+    return new, LeadAtNow(gap if gap > 0.0 else 0.0, rel_v, a_l - a_ego, a_l)

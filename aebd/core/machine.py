@@ -365,6 +365,7 @@ def _step(
     alg = params.algorithm
     k = _Tick()
     estimate = NO_ESTIMATE
+    lead_inputs: Inputs | None = None
     fault = fault_reason(inputs, now_s, st.last_now_s)
     if fault is not None:
         if fault == "fault:non_finite:now_s":
@@ -384,6 +385,7 @@ def _step(
         filtered = params.estimator.active
         if filtered and inputs.lead_valid:
             estimate, inputs = _estimated_inputs(params, st.estimate, inputs, now_s, k)
+            lead_inputs = inputs
         ttc_s = _ttc_now(params, inputs)
         # TTC* and lead-acceleration samples, one per new radar sample.
         if filtered:
@@ -460,6 +462,7 @@ def _step(
         st.command_1_mpa,
         k.drive_torque_nm,
         k.drive_torque_rate_nmps,
+        lead_inputs,
     )
     out = Outputs(k.p_cmd, mode != AebMode.NONE, mode, k.state, ttc_s, fcw, k.reason)
     return new, out

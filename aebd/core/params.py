@@ -183,11 +183,21 @@ class LeadEstimatorParams:
     - ``partial_max_jerk_mps3``: jerk budget of partial braking (m/s^3): a recovery plan's
       pressure rate is held to ``j m r / (4 G)`` (Table 1's car: 1.6 MPa/s at 2.5) while it
       rises, by stretching its cubic to the same end value; the plan itself, its end value
-      (the FULL rule above), falling plans and FULL are unchanged; 0: off. Filtered path only.
+      (the FULL rule above), falling plans and FULL are unchanged; 0: off. Not for an urgent
+      plan: one that, stretched, would end later than ``TTC*(t0) - TTC_emerg`` (the time
+      before TTC* reaches TTC_emerg falling at 1 s/s) keeps the paper's cubic (a cut-in, a
+      late detection, a threat renewed during a release). Filtered path only.
     - ``rate_continuous_plans``: true (default): a new plan starts from the desired pressure
       extrapolated (Eq. 11) *and its rate* (``P'(0) = r0`` instead of 0), so neither the
       command nor the pressure rate steps at a plan boundary; false: from the command
       extrapolated with ``P'(0) = 0``. Filtered path only.
+    - ``ego_accel_filter_s``: time constant (s) of a first-order low-pass on the ego's
+      measured acceleration wherever the estimator uses it (the ego's motion at a sample's
+      date, and ``a_lead - ego_accel`` for TTC*); 0 (default): as measured (the ICD's
+      EGO_ACCEL). A car's longitudinal accelerometer carries the road and the body's pitch:
+      the RAV4's ACCEL_X jumps by up to 3 m/s^2 between two 20 ms samples
+      (docs/algorithm.md 10.5), and a car profile's input stage sets it
+      (:data:`aebd.runtime.vehicle_inputs.CAR_EGO_ACCEL_FILTER_S`) where this is 0.
     """
 
     mode: EstimatorMode = "auto"
@@ -206,6 +216,7 @@ class LeadEstimatorParams:
     drive_torque_rate_filter_s: float = 0.05
     partial_max_jerk_mps3: float = 2.5
     rate_continuous_plans: bool = True
+    ego_accel_filter_s: float = 0.0
 
     def __post_init__(self) -> None:
         s = "estimator"
@@ -241,6 +252,13 @@ class LeadEstimatorParams:
             self.partial_max_jerk_mps3,
             self.partial_max_jerk_mps3 >= 0.0,
             "must be >= 0 (0: off)",
+        )
+        require(
+            s,
+            "ego_accel_filter_s",
+            self.ego_accel_filter_s,
+            0.0 <= self.ego_accel_filter_s <= 1.0,
+            "must be in [0, 1]",
         )
         require(
             s,

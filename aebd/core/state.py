@@ -10,6 +10,7 @@ from aebd.core.lead_estimator import NO_ESTIMATE, LeadEstimate
 from aebd.core.params import ControllerParams
 from aebd.core.profiles import Cubic
 from aebd.core.recovery import RecoveryPlan
+from aebd.core.types import Inputs
 from aebd.icd import AebMode, AebState
 
 
@@ -33,6 +34,8 @@ class ControllerState:
     - ``drive_torque_1_nm``, ``drive_torque_rate_nmps``: the drive torque of the last cycle
       (``nan`` before the first) and its rate, low-passed (the filtered path's drive-torque
       feed-forward, docs/algorithm.md 10.4).
+    - ``lead_inputs``: the inputs with the lead the estimator made of them, as this cycle
+      used them (None while it is bypassed or there is no lead): for traces.
     """
 
     state: AebState
@@ -56,6 +59,7 @@ class ControllerState:
     command_2_mpa: float = 0.0
     drive_torque_1_nm: float = math.nan
     drive_torque_rate_nmps: float = 0.0
+    lead_inputs: Inputs | None = None
 
     def __init__(
         self,
@@ -80,6 +84,7 @@ class ControllerState:
         command_2_mpa: float = 0.0,
         drive_torque_1_nm: float = math.nan,
         drive_torque_rate_nmps: float = 0.0,
+        lead_inputs: Inputs | None = None,
     ) -> None:
         object.__setattr__(self, "state", state)
         object.__setattr__(self, "reason", reason)
@@ -102,6 +107,7 @@ class ControllerState:
         object.__setattr__(self, "command_2_mpa", command_2_mpa)
         object.__setattr__(self, "drive_torque_1_nm", drive_torque_1_nm)
         object.__setattr__(self, "drive_torque_rate_nmps", drive_torque_rate_nmps)
+        object.__setattr__(self, "lead_inputs", lead_inputs)
 
 
 def initial_state(params: ControllerParams) -> ControllerState:

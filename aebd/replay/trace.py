@@ -8,7 +8,8 @@ Columns (:data:`TRACE_COLUMNS`; docs/logs.md):
   (``STANDBY``, ``PARTIAL_RECOVERY``, ... and ``NONE``, ``RECOVERY``, ...);
 - ``ttc_star_s``: TTC* as the core computed it (``inf``: no collision predicted);
 - ``lead_valid`` (0/1), ``lead_gap_m``, ``lead_rel_speed_mps``, ``lead_rel_accel_mps2``:
-  the lead the core was given (lead minus ego);
+  the lead TTC* was computed from (lead minus ego): the lead-state estimator's estimate at
+  the cycle where it runs (radar tracks, SCC11, a noisy radar), else the lead as received;
 - ``ego_speed_mps``;
 - ``p_cmd_mpa``: the pressure requested (0 while the request is not active);
 - ``fault_flags``: the FAULT_FLAGS bits as an integer;
@@ -43,7 +44,7 @@ class CycleResults(Protocol):
     """What the trace reads of a control cycle after it ran (``ControlCycle``)."""
 
     @property
-    def last_inputs(self) -> Inputs | None: ...
+    def core_inputs(self) -> Inputs | None: ...
 
     @property
     def last_outputs(self) -> Outputs | None: ...
@@ -106,7 +107,7 @@ class TraceWriter:
         """The row of the cycle just run by the ``cycle`` given (the replay's callback)."""
         cycle = self._cycle
         if cycle is not None:
-            inputs, out = cycle.last_inputs, cycle.last_outputs
+            inputs, out = cycle.core_inputs, cycle.last_outputs
             if inputs is not None and out is not None:
                 self.row(now_s, inputs, out)
 

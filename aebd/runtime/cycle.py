@@ -144,6 +144,14 @@ class ControlCycle:
         return stage.monitor
 
     @property
+    def core_inputs(self) -> Inputs | None:
+        """The last cycle's inputs as the core used them: with the lead-state estimator's
+        lead (gap, relative speed and acceleration at the cycle) where it ran, else
+        :attr:`last_inputs` (traces: the values TTC* was computed from)."""
+        used = self._state.lead_inputs
+        return used if used is not None else self.last_inputs
+
+    @property
     def tx_role(self) -> str:
         """The channel role the outputs go on (a car profile's command channel; ``""`` on
         the ICD bus, which is one channel)."""

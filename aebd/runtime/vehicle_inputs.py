@@ -23,7 +23,8 @@ latest accepted values into one :class:`Inputs` per cycle, and finds the lead on
   coasts over a missed report), flagged ``lead_new_object`` at a hand-over to another
   object (the new track's own speed slope as the first acceleration guess).
   :meth:`VehicleInputStage.core_params` tells the core that the radar reports no
-  acceleration and gives it the tracks' noise where the configuration leaves it at 0.
+  acceleration and gives it the tracks' noise and a low-pass on the car's accelerometer
+  where the configuration leaves them at 0.
   Otherwise (the default configuration: the estimator off) this stage's filter does it: the
   selector's (:mod:`aebd.core.lead_filter`, its estimate at the scan), or for a one-object
   radar the same filter fed with every new sample of the lead's message. A profile that
@@ -68,6 +69,9 @@ _REL_ACCEL_LIMIT_MPS2: Final = 20.0
 #: it exact (std 0): the tracks' (the RAV4's, docs/tracks.md), as the selector's own filter.
 TRACK_GAP_STD_M: Final = LeadFilterParams().gap_std_m
 TRACK_REL_SPEED_STD_MPS: Final = LeadFilterParams().rel_speed_std_mps
+#: The low-pass on a car's ego acceleration signal for the core's estimator (s), where the
+#: configuration leaves ``estimator.ego_accel_filter_s`` at 0 (docs/algorithm.md 10.5).
+CAR_EGO_ACCEL_FILTER_S: Final = 0.1
 
 
 class VehicleInputStage:
@@ -222,7 +226,8 @@ class VehicleInputStage:
         estimator on, the core's estimator is told that the radar reports none
         (``accel_reported = false``) and, where the configuration leaves a noise at 0 (an
         exact radar), given the tracks' :data:`TRACK_GAP_STD_M` and
-        :data:`TRACK_REL_SPEED_STD_MPS`; this stage then passes the radar's own samples."""
+        :data:`TRACK_REL_SPEED_STD_MPS`, and the car's accelerometer the low-pass
+        :data:`CAR_EGO_ACCEL_FILTER_S`; this stage then passes the radar's own samples."""
         est = params.estimator
         self._estimating = est.active and not self._accel_from_bus
         self._filter = None
@@ -233,6 +238,7 @@ class VehicleInputStage:
             accel_reported=False,
             gap_std_m=est.gap_std_m or TRACK_GAP_STD_M,
             rel_speed_std_mps=est.rel_speed_std_mps or TRACK_REL_SPEED_STD_MPS,
+            ego_accel_filter_s=est.ego_accel_filter_s or CAR_EGO_ACCEL_FILTER_S,
         )
         return replace(params, estimator=est)
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import random
 from dataclasses import replace
 
 import pytest
@@ -108,3 +109,66 @@ def test_a_sample_seen_again_is_not_a_new_measurement() -> None:
     est, lead = estimate_lead(NOISY, est, 0.002, 30.0, -1.0, 0.0, 0.0, 20.0, 0.0)
     assert est.filt is first  # predicted only
     assert math.isclose(lead.gap_m, 30.0 - 0.002, abs_tol=1e-12)
+
+
+def _braking_ego(
+    p: LeadEstimatorParams,
+    speed_error_mps2: float = 0.0,
+    accel_bias_mps2: float = 0.0,
+    accel_noise_mps2: float = 0.0,
+) -> list[tuple[float, float, float]]:
+    """A steady lead 30 m ahead of an ego braking at -5 m/s^2 from 1 s, 20 Hz samples of the
+    true gap and relative speed (no acceleration reported). The ego's speed signal drifts
+    from the truth at ``speed_error_mps2`` while it brakes (wheels slipping); its
+    accelerometer reads the truth plus a bias and white noise. Per cycle from 1.5 s:
+    (true relative acceleration, estimated one, estimated lead acceleration)."""
+    rnd = random.Random(5)
+    est = NO_ESTIMATE
+    gap, v_l, v_e = 30.0, 20.0, 20.0
+    sample = (gap, 0.0, 0.0, 0.0)
+    out = []
+    for k in range(round(3.0 / CYCLE_S)):
+        t = k * CYCLE_S
+        a_e = -5.0 if t >= 1.0 else 0.0
+        if k % 25 == 0:
+            sample = (gap, v_l - v_e, 0.0, t)
+        v_signal = v_e + (speed_error_mps2 * (t - 1.0) if t >= 1.0 else 0.0)
+        a_signal = a_e + accel_bias_mps2 + rnd.gauss(0.0, accel_noise_mps2)
+        est, lead = estimate_lead(p, est, t, *sample, v_signal, a_signal)
+        if t >= 1.5:
+            out.append((-a_e, lead.rel_accel_mps2, lead.lead_accel_mps2))
+        gap += (v_l - v_e) * CYCLE_S - 0.5 * a_e * CYCLE_S * CYCLE_S
+        v_e += a_e * CYCLE_S
+    return out
+
+
+def test_the_odometry_integrates_the_accelerometer_not_a_slipping_wheel_speed() -> None:
+    """The Kona's ego speed is its wheels' mean, which under braking runs 1-2 m/s^2 ahead of
+    the car (slip): differenced, that reads as the lead braking. Integrated from the
+    accelerometer, the lead's estimate stays at 0 and the relative acceleration at +5."""
+    out = _braking_ego(tracks(NOISY), speed_error_mps2=-1.5)
+    assert all(abs(lead) < 0.05 and abs(rel - true) < 0.05 for true, rel, lead in out)
+
+
+def test_an_accelerometer_offset_cancels_in_the_relative_acceleration() -> None:
+    """A 0.5 m/s^2 offset (pitch, grade, mounting) shows in the lead's estimated acceleration
+    and in the ego's alike: the relative acceleration TTC* uses is the true one."""
+    out = _braking_ego(tracks(NOISY), accel_bias_mps2=0.5)
+    assert all(abs(lead - 0.5) < 0.05 and abs(rel - true) < 0.05 for true, rel, lead in out)
+
+
+def test_the_ego_accel_low_pass_quiets_a_car_accelerometer() -> None:
+    """1 m/s^2 of white accelerometer noise per 2 ms cycle: the 0.1 s low-pass of a car
+    profile (ego_accel_filter_s) cuts the relative acceleration's noise by more than 5;
+    the odometry integrates the raw signal, so the mean is still the truth."""
+
+    def err_std(tau_s: float) -> tuple[float, float]:
+        out = _braking_ego(replace(tracks(NOISY), ego_accel_filter_s=tau_s), accel_noise_mps2=1.0)
+        errs = [rel - true for true, rel, _lead in out]
+        mean = sum(errs) / len(errs)
+        return mean, math.sqrt(sum((e - mean) ** 2 for e in errs) / len(errs))
+
+    raw_mean, raw_std = err_std(0.0)
+    mean, std = err_std(0.1)
+    assert raw_std > 0.9 and std < raw_std / 5.0
+    assert abs(mean) < 0.1 and abs(raw_mean) < 0.1

@@ -19,8 +19,14 @@ def test_one_estimator_follows_a_braking_lead_as_fast_as_the_selector_filter() -
 def test_the_egos_own_braking_is_no_lag_for_the_one_estimator() -> None:
     """FULL braking of the ego (-8 m/s^2): the estimator subtracts the ego's measured
     motion; the selector's filter of the relative motion needed 0.3 s to follow it, and in
-    series the estimator then dipped 14 % on the lagging samples."""
-    assert step_response("one", ego=True, step_mps2=-8.0) == (0.0, 0.0, pytest.approx(0.0))
+    series the estimator then dipped 14 % on the lagging samples. (The estimator integrates
+    the measured acceleration by the trapezoid rule, this world the speed by Euler steps:
+    half a cycle's step apart, 0.4 % of overshoot.)"""
+    assert step_response("one", ego=True, step_mps2=-8.0) == (
+        0.0,
+        0.0,
+        pytest.approx(0.0, abs=0.01),
+    )
     _t50, t90, _ = step_response("selector", ego=True, step_mps2=-8.0)
     assert t90 >= 0.25
     assert step_response("series", ego=True, step_mps2=-8.0)[2] > 0.1

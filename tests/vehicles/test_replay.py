@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from aebd.codec import load_database
-from aebd.config import AebdConfig
+from aebd.config import AebdConfig, parse_config
 from aebd.core.tracks import TrackSelectorParams
 from aebd.logs import open_log
 from aebd.replay.runner import replay_file
@@ -51,6 +51,26 @@ def test_rav4_drive_standby_throughout_with_the_car_ahead(tmp_path: Path) -> Non
     assert min(float(r["ttc_star_s"]) for r in leads) > 6.0  # above TTC_fcw = 6 s
     gaps = [float(r["lead_gap_m"]) for r in leads]
     assert min(gaps) > 25.0 and max(gaps) < 100.0  # the car ahead at 26-80 m
+
+
+def test_the_estimator_on_the_rav4_drive_gives_no_false_warning(tmp_path: Path) -> None:
+    """The core's estimator on the real tracks (``mode = "filter"``): with the profile's
+    low-pass on ACCEL_X (docs/algorithm.md 10.5) no warning and TTC* above 6 s; with the
+    accelerometer as it comes (a time constant of 1 us), its jumps of up to 3 m/s^2 between
+    two samples make TTC* dip below TTC_fcw and warn (the reason for the low-pass). The
+    trace's relative acceleration is the estimate TTC* used, not the tracks' (which carry
+    none)."""
+    for tau_s, warns in ((0.0, False), (1e-6, True)):
+        trace = tmp_path / f"rav4_{tau_s}.csv"
+        config = parse_config({"estimator": {"mode": "filter", "ego_accel_filter_s": tau_s}})
+        replay_file(RAV4, config, DB, trace=trace, vehicle=load_profile("toyota_rav4_2017"))
+        rows = _rows(trace)
+        leads = [r for r in rows if r["lead_valid"] == "1"]
+        assert len(leads) > 0.95 * len(rows)
+        assert any(r["fcw"] == "1" for r in rows) is warns, tau_s
+        assert (min(float(r["ttc_star_s"]) for r in leads) > 6.0) is not warns
+        accels = {r["lead_rel_accel_mps2"] for r in leads}
+        assert len(accels) > 100  # the estimate moves every cycle
 
 
 @pytest.mark.parametrize(
