@@ -89,6 +89,9 @@ class AebdConfig:
     lead_consistency: LeadConsistencyParams = field(default_factory=LeadConsistencyParams)
     controller: ControllerParams = field(default_factory=ControllerParams)
     source: str = "<defaults>"
+    #: the ``[estimator]`` keys the configuration gave (a car profile's input stage fills
+    #: in its own defaults for the others: aebd.runtime.vehicle_inputs)
+    estimator_keys: frozenset[str] = frozenset()
 
 
 _T = TypeVar("_T")
@@ -235,7 +238,8 @@ def parse_config(doc: Mapping[str, object], source: str = "<string>") -> AebdCon
     vehicle = _build(VehicleParams, "vehicle", doc.get("vehicle"), errors)
     tyre = _build(TyreParams, "tyre", doc.get("tyre"), errors)
     algorithm = _build(AlgorithmParams, "algorithm", doc.get("algorithm"), errors)
-    estimator = _build(LeadEstimatorParams, "estimator", doc.get("estimator"), errors)
+    est_doc = doc.get("estimator")
+    estimator = _build(LeadEstimatorParams, "estimator", est_doc, errors)
     if bus is not None:
         _check_bus(bus, errors)
     if inputs is not None and inputs.radar_period_s <= 0.0:
@@ -259,6 +263,7 @@ def parse_config(doc: Mapping[str, object], source: str = "<string>") -> AebdCon
             vehicle=vehicle, tyre=tyre, algorithm=algorithm, estimator=estimator
         ),
         source=source,
+        estimator_keys=frozenset(est_doc) if isinstance(est_doc, Mapping) else frozenset(),
     )
 
 

@@ -57,7 +57,9 @@ class InputStageLike(Protocol):
 
     def reset(self) -> None: ...
 
-    def core_params(self, params: ControllerParams) -> ControllerParams: ...
+    def core_params(
+        self, params: ControllerParams, given: frozenset[str] = frozenset()
+    ) -> ControllerParams: ...
 
     def reconfigure(
         self,
@@ -118,7 +120,7 @@ class ControlCycle:
             self._out: OutputStageLike = OutputStage(db)
         else:
             self._in, self._out = stages
-        self._params = self._in.core_params(config.controller)
+        self._params = self._in.core_params(config.controller, config.estimator_keys)
         self._state = initial_state(self._params)
         self.last_outputs: Outputs | None = None
         self.last_inputs: Inputs | None = None
@@ -276,7 +278,7 @@ class ControlCycle:
             notes.append("[inputs] changes take effect after a restart")
             config = replace(config, inputs=self._config.inputs)
         self._config = config
-        self._params = self._in.core_params(config.controller)
+        self._params = self._in.core_params(config.controller, config.estimator_keys)
         self._in.reconfigure(
             config.plausibility,
             config.controller.vehicle.rolling_radius_m,

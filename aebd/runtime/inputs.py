@@ -157,9 +157,12 @@ class InputStage:
             inputs = replace(inputs, fault_flags=flags | _IMPLAUSIBLE)
         return inputs
 
-    def core_params(self, params: ControllerParams) -> ControllerParams:
+    def core_params(
+        self, params: ControllerParams, given: frozenset[str] = frozenset()
+    ) -> ControllerParams:
         """The core's parameters as configured: the ICD bus's radar is what ``[estimator]``
-        says it is."""
+        says it is (``given``, the keys the configuration set, does not matter here)."""
+        del given
         return params
 
     def reset(self) -> None:

@@ -15,20 +15,22 @@ latest accepted values into one :class:`Inputs` per cycle, and finds the lead on
   frame; the selector gets the slots accepted in that scan, so a slot whose frame was lost
   (or discarded by the receiver's rules) has no track in it. docs/tracks.md has the rules.
   The radar is stale when the group as a whole goes quiet (:mod:`aebd.vehicles.receiver`).
-- **One estimator, never two in series.** Neither radar reports the relative acceleration.
-  Where ``[estimator]`` describes the radar (any noise, a latency, ``accel_reported =
-  false`` or ``mode = "filter"``: the lead-state estimator is active), the core's estimator
-  (:mod:`aebd.core.lead_estimator`, issue 15) supplies it, and this stage passes the radar's
-  own samples: the selected track's gap and relative speed in its scan (none while the lead
-  coasts over a missed report), flagged ``lead_new_object`` at a hand-over to another
-  object (the new track's own speed slope as the first acceleration guess).
+- **One estimator: the core's.** Neither radar reports the relative acceleration. The
+  core's lead-state estimator (:mod:`aebd.core.lead_estimator`, issue 15) supplies it for
+  every car, and this stage passes the radar's own samples: the selected track's gap and
+  relative speed in its scan (none while the lead coasts over a missed report), flagged
+  ``lead_new_object`` at a hand-over to another object (the new track's own speed slope as
+  the first acceleration guess), or each new SCC11 sample.
   :meth:`VehicleInputStage.core_params` tells the core that the radar reports no
-  acceleration and gives it the tracks' noise and a low-pass on the car's accelerometer
-  where the configuration leaves them at 0.
-  Otherwise (the default configuration: the estimator off) this stage's filter does it: the
-  selector's (:mod:`aebd.core.lead_filter`, its estimate at the scan), or for a one-object
-  radar the same filter fed with every new sample of the lead's message. A profile that
-  maps ``lead_rel_accel_mps2`` to a signal passes that signal on instead.
+  acceleration (``accel_reported = false``: the estimator runs in ``mode = "auto"``) and
+  fills in the car's defaults (:data:`CAR_ESTIMATOR_DEFAULTS`, the tracks' noise, the
+  accelerometer's low-pass, docs/algorithm.md 10.5) for the ``[estimator]`` keys the
+  configuration does not set. The selector's own filter (:mod:`aebd.core.lead_filter`)
+  then only associates (coasting, the same object in another slot). With
+  ``[estimator] mode = "off"`` the core runs the paper's path on what this stage gives: the
+  selector's filter at the scan, or for a one-object radar the same filter fed with each
+  new sample. A profile that maps ``lead_rel_accel_mps2`` to a signal passes that signal on
+  (the estimator then is what ``[estimator]`` says, as on the ICD bus).
 
 The lead's values are those of its last sample, stamped with that sample's time, so the
 core's estimator takes each sample once and predicts between samples, as for a slow radar on
@@ -72,6 +74,15 @@ TRACK_REL_SPEED_STD_MPS: Final = LeadFilterParams().rel_speed_std_mps
 #: The low-pass on a car's ego acceleration signal for the core's estimator (s), where the
 #: configuration leaves ``estimator.ego_accel_filter_s`` at 0 (docs/algorithm.md 10.5).
 CAR_EGO_ACCEL_FILTER_S: Final = 0.1
+#: ``[estimator]`` defaults of a car whose radar reports no relative acceleration, for the
+#: keys the configuration does not set (docs/algorithm.md 10.5): the partial-braking jerk
+#: budget and the partial_max rule off. With 20-50 Hz tracks or SCC11 each turned partial
+#: braking the paper's path keeps into FULL braking in closed loop (the budget at the end
+#: of a creeping approach, the rule at a medium lead braking).
+CAR_ESTIMATOR_DEFAULTS: Final[dict[str, float]] = {
+    "partial_max_jerk_mps3": 0.0,
+    "partial_max_decel_mps2": 0.0,
+}
 
 
 class VehicleInputStage:
@@ -219,26 +230,30 @@ class VehicleInputStage:
             rel_a = 0.0
         return True, gap, rel_v, _clamp_accel(rel_a), t, False
 
-    def core_params(self, params: ControllerParams) -> ControllerParams:
-        """The core's parameters for this car (see the module docstring). Unless the profile
-        maps the lead's relative acceleration to a signal: with the estimator off as
-        configured, this stage's filter supplies it and ``params`` are kept; with the
-        estimator on, the core's estimator is told that the radar reports none
-        (``accel_reported = false``) and, where the configuration leaves a noise at 0 (an
-        exact radar), given the tracks' :data:`TRACK_GAP_STD_M` and
-        :data:`TRACK_REL_SPEED_STD_MPS`, and the car's accelerometer the low-pass
-        :data:`CAR_EGO_ACCEL_FILTER_S`; this stage then passes the radar's own samples."""
+    def core_params(
+        self, params: ControllerParams, given: frozenset[str] = frozenset()
+    ) -> ControllerParams:
+        """The core's parameters for this car (see the module docstring): unless the profile
+        maps the lead's relative acceleration to a signal, or the configuration turns the
+        estimator off, the core's estimator is told that the radar reports none
+        (``accel_reported = false``) and, for the keys not in ``given`` (those the
+        configuration sets), gets :data:`CAR_ESTIMATOR_DEFAULTS`; where the configuration
+        leaves a noise or the accelerometer's low-pass at 0, the tracks'
+        :data:`TRACK_GAP_STD_M`, :data:`TRACK_REL_SPEED_STD_MPS` and
+        :data:`CAR_EGO_ACCEL_FILTER_S`. This stage then passes the radar's own samples."""
         est = params.estimator
-        self._estimating = est.active and not self._accel_from_bus
+        self._estimating = est.mode != "off" and not self._accel_from_bus
         self._filter = None
         if not self._estimating:
             return params
+        car = {k: v for k, v in CAR_ESTIMATOR_DEFAULTS.items() if k not in given}
         est = replace(
             est,
             accel_reported=False,
             gap_std_m=est.gap_std_m or TRACK_GAP_STD_M,
             rel_speed_std_mps=est.rel_speed_std_mps or TRACK_REL_SPEED_STD_MPS,
             ego_accel_filter_s=est.ego_accel_filter_s or CAR_EGO_ACCEL_FILTER_S,
+            **car,  # type: ignore[arg-type]
         )
         return replace(params, estimator=est)
 

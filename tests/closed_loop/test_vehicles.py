@@ -4,10 +4,12 @@ channel, one lead object), in process (one PairBus pair per role, aebd's BusCloc
 against the same scenario on the ICD bus; and the fault tests per profile.
 
 What is compared with the ICD run: no collision, the scenario's own expectations, the
-highest zone reached, and no FAULT where the ICD run has none. The zone *sequences* differ
+highest zone reached (standby, partial braking, FULL), and no FAULT where the ICD run has
+none. The zone *sequences* differ
 in the number of PARTIAL_RECOVERY/PARTIAL_RELEASE alternations and in timing, for reasons
 of the car, not of the bus: the tracks and SCC11 carry no relative acceleration (the
-controller's filter estimates it, with lag), the radars report at 20 and 50 Hz instead of
+core's lead-state estimator estimates it, with lag, and runs the car's defaults of
+docs/algorithm.md 10.5), the radars report at 20 and 50 Hz instead of
 500 Hz, and the car's command is limited (Toyota PRE_COLLISION 20 kN = 7.1 MPa, Kona
 10 m/s^2 = 6.4 MPa, where the ICD passes 12 MPa). docs/vehicles.md ("hil_sim") has the
 figures.
@@ -33,7 +35,7 @@ from tests.closed_loop.harness import describe, run_in_process, run_vehicle_in_p
 
 TOYOTA, KONA = "toyota_rav4_2017", "hyundai_kona_ev_2019"
 CARS = (TOYOTA, KONA)
-ORDER = ("STANDBY", "PARTIAL_RECOVERY", "PARTIAL_RELEASE", "FULL")
+ZONE = {"STANDBY": 0, "PARTIAL_RECOVERY": 1, "PARTIAL_RELEASE": 1, "FULL": 2}
 
 #: (car, scenario) -> why the car cannot run it (checked: the error says so)
 NOT_ON_THE_CAR = {
@@ -58,8 +60,10 @@ def _icd(scenario: str) -> dict[str, Any]:
 
 
 def _top(report: dict[str, Any]) -> int:
-    seen = [s for _t, s in report["state_sequence"] if s in ORDER]
-    return max(ORDER.index(s) for s in seen) if seen else 0
+    """The highest zone reached: standby 0, partial braking 1 (recovery or release: how
+    often they alternate depends on the radar, docs/vehicles.md), FULL 2."""
+    seen = [ZONE[s] for _t, s in report["state_sequence"] if s in ZONE]
+    return max(seen) if seen else 0
 
 
 def _cases() -> list[Any]:

@@ -11,7 +11,11 @@ import pytest
 from aebd.codec import CanFrame, load_database
 from aebd.config import AebdConfig, parse_config
 from aebd.icd import AebState, FaultFlags
-from aebd.runtime.vehicle_inputs import TRACK_GAP_STD_M, TRACK_REL_SPEED_STD_MPS
+from aebd.runtime.vehicle_inputs import (
+    CAR_EGO_ACCEL_FILTER_S,
+    TRACK_GAP_STD_M,
+    TRACK_REL_SPEED_STD_MPS,
+)
 from aebd.runtime.vehicle_setup import vehicle_stages
 from aebd.vehicles import load_profile
 from aebd.vehicles.codec import ProfileCodec, TrackValues
@@ -202,21 +206,28 @@ def _estimator_on() -> AebdConfig:
 
 @pytest.mark.parametrize("name", PROFILES)
 def test_one_estimator_for_the_lead_never_two_in_series(name: str) -> None:
-    """The estimator off (the default): the stage's filter supplies the relative
-    acceleration and the core's parameters are as configured. On: the core's estimator is
-    told the radar reports none, gets the tracks' noise, and the stage passes the radar's
-    own samples (the selected track's raw gap), not its filter's estimate."""
-    off = CarBench(name)
-    on = CarBench(name, _estimator_on())
+    """The default configuration: the core's estimator supplies the relative acceleration
+    (told the radar reports none, the tracks' noise, the accelerometer's low-pass, the car's
+    defaults of docs/algorithm.md 10.5), and the stage passes the radar's own samples (the
+    selected track's raw gap), not its filter's estimate. ``mode = "off"``: the stage's
+    filter supplies it and the core's parameters are as configured. A key the
+    configuration sets is kept."""
+    off = CarBench(name, parse_config({"estimator": {"mode": "off"}}, source="<test>"))
+    on = CarBench(name)
     try:
         params = off.cycle.config.controller
         assert off.cycle.inputs.core_params(params) is params  # type: ignore[attr-defined]
         est = on.cycle.inputs.core_params(on.cycle.config.controller).estimator  # type: ignore[attr-defined]
         assert est.active and not est.accel_reported
-        assert (est.gap_std_m, est.rel_speed_std_mps) == (
+        assert (est.gap_std_m, est.rel_speed_std_mps, est.ego_accel_filter_s) == (
             TRACK_GAP_STD_M,
             TRACK_REL_SPEED_STD_MPS,
+            CAR_EGO_ACCEL_FILTER_S,
         )
+        assert (est.partial_max_jerk_mps3, est.partial_max_decel_mps2) == (0.0, 0.0)
+        given = parse_config({"estimator": {"partial_max_jerk_mps3": 2.5}}, source="<test>")
+        kept = on.cycle.inputs.core_params(given.controller, given.estimator_keys).estimator  # type: ignore[attr-defined]
+        assert (kept.partial_max_jerk_mps3, kept.partial_max_decel_mps2) == (2.5, 0.0)
         for b in (off, on):
             b.world.lead_rel_speed_mps = -2.0
         raw: list[float] = []
