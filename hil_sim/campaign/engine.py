@@ -84,7 +84,12 @@ def preflight(spec: CampaignSpec, runs: list[RunSpec]) -> None:
 
 
 def warm(controller: str) -> str:
-    """On each worker before the first run: load the modules, the plugin, the DBC."""
+    """On each worker before the first run: load the modules, the plugin, the DBC; then
+    ``gc.freeze()``: what is loaded now lives as long as the worker, and the collector stops
+    walking it, in every collection of the runs and in the interpreter's final one (a worker
+    with everything loaded took 0.15 s to exit, most of ``LocalCluster.close``; frozen: 0.02 s)."""
+    import gc
+
     import hil_sim.campaign.worker as w
 
     a, b = PairBus.pair("warm")
@@ -93,8 +98,12 @@ def warm(controller: str) -> str:
     finally:
         a.shutdown()
         b.shutdown()
+    w.database()
     w.aebd_version()
-    return w.source_hash()
+    digest = w.source_hash()
+    gc.collect()
+    gc.freeze()
+    return digest
 
 
 #: Dask configuration of the local cluster. A run is CPU-bound pure Python in a worker's task

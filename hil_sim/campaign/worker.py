@@ -28,10 +28,11 @@ from typing import Any
 
 import numpy as np
 
+from aebd.codec import AebDatabase, load_database
 from hil_sim.campaign.controller import load_controller
 from hil_sim.campaign.runs import RunSpec, column
 from hil_sim.campaign.spec import Criterion
-from hil_sim.campaign.standards import STANDARDS, Verdict
+from hil_sim.campaign.standards import STANDARDS, Standard, Verdict
 from hil_sim.pairbus import PairBus
 from hil_sim.report import arrays
 from hil_sim.session import RunResult, run_scenario
@@ -73,6 +74,19 @@ def source_hash() -> str:
         h.update(str(path.relative_to(root)).encode())
         h.update(path.read_bytes())
     return h.hexdigest()[:16]
+
+
+@cache
+def database() -> AebDatabase:
+    """The project's DBC, loaded once per process for every run's simulator (read-only: the
+    tx counters are the encoder's, per run; aebd's plugin shares its own copy the same way)."""
+    return load_database()
+
+
+@cache
+def standard(name: str) -> Standard:
+    """A built-in standard, built once per process (its cells are only read)."""
+    return STANDARDS[name]()
 
 
 @cache
@@ -133,7 +147,7 @@ def evaluate(run: RunSpec, row: dict[str, Any], criteria: tuple[Criterion, ...])
         ok = ok and met
     verdict: Verdict | None = None
     if run.standard is not None and run.cell_index >= 0:
-        cell = STANDARDS[run.standard]().cells[run.cell_index]
+        cell = standard(run.standard).cells[run.cell_index]
         if row["status"] == "ok":
             verdict = cell.judge(row)
         else:
@@ -189,7 +203,13 @@ def run_in_process(run: RunSpec, controller: str, time_limit_s: float = math.inf
     try:
         pump = attach(ctl_bus, run.controller_doc)
         return run_scenario(
-            sc, sim_bus, "lockstep", bus_name="pair", after_clock=pump, progress=check_time
+            sc,
+            sim_bus,
+            "lockstep",
+            bus_name="pair",
+            db=database(),
+            after_clock=pump,
+            progress=check_time,
         )
     finally:
         sim_bus.shutdown()
