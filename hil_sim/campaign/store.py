@@ -43,7 +43,7 @@ def _concat(tables: list[Any]) -> Any:
 def read_rows_table(path: Path) -> Any:
     """The results of a directory (parts and consolidated file) or of one Parquet file,
     each run once (the last row written wins), in run order (a ``pyarrow.Table``)."""
-    pa, pq = _arrow()
+    _, pq = _arrow()
     if path.is_file():
         return pq.read_table(path)
     files = sorted((path / "parts").glob("part-*.parquet"))
@@ -52,10 +52,16 @@ def read_rows_table(path: Path) -> Any:
         if final.is_file():
             return pq.read_table(final)
         raise StoreError(f"{path}: no campaign results (no parts/*.parquet, no results.parquet)")
-    table = _concat([pq.read_table(f) for f in files])
+    return _each_run_once(_concat([pq.read_table(f) for f in files]))
+
+
+def _each_run_once(table: Any) -> Any:
+    """Each run id's last row, in run order."""
+    pa, _ = _arrow()
     ids = table.column("run_id").to_pylist()
     last = {rid: i for i, rid in enumerate(ids)}
-    keep = sorted(last.values(), key=lambda i: table.column("index")[i].as_py())
+    index = table.column("index").to_pylist()
+    keep = sorted(last.values(), key=lambda i: index[i])
     return table.take(pa.array(keep, type=pa.int64()))
 
 
@@ -69,6 +75,10 @@ class ResultStore:
         self._flush_every_s = flush_every_s
         self._flush_rows = flush_rows
         self._n_parts = 0
+        #: The tables this store wrote, kept for ``consolidate``, which reads from disk only
+        #: the results that were there before (``--resume``).
+        self._written: list[Any] = []
+        self._before: list[Path] = []
 
     def has_results(self) -> bool:
         return any(self.parts.glob("part-*.parquet")) or (self.out / "results.parquet").is_file()
@@ -94,6 +104,10 @@ class ResultStore:
                 f"{self.out}: already holds campaign results: --resume to complete them, "
                 "or another --out"
             )
+        final = self.out / "results.parquet"
+        self._before = sorted(self.parts.glob("part-*.parquet")) or (
+            [final] if final.is_file() else []
+        )
         (self.out / "campaign.toml").write_text(campaign_text, encoding="utf-8")
         meta_path.write_text(json.dumps(meta, indent=1) + "\n", encoding="utf-8")
 
@@ -121,6 +135,7 @@ class ResultStore:
         pq.write_table(table, tmp)
         tmp.replace(self.parts / name)
         self._buf.clear()
+        self._written.append(table)
 
     def consolidate(self) -> Path:
         """Write ``results.parquet``: every run once, in run order."""
@@ -129,7 +144,11 @@ class ResultStore:
         if not any(self.parts.glob("part-*.parquet")):
             return final
         _, pq = _arrow()
-        table = read_rows_table(self.out)
+        if self._written:  # the parts from before (resume) from disk, this run's from memory
+            before = [pq.read_table(f) for f in self._before]
+            table = _each_run_once(_concat([*before, *self._written]))
+        else:
+            table = read_rows_table(self.out)
         tmp = self.out / ".results.parquet.tmp"
         pq.write_table(table, tmp)
         tmp.replace(final)
