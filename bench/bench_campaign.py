@@ -26,6 +26,11 @@ second copy under other run ids), (c) on 2 workers. What is printed:
   worker at the same moment), which is the engine's own cost per run.
 * the old figure, whole campaign minus bare: ((b) - (a)) / N, fixed costs included (spread
   over 24 runs), with its end-of-campaign share.
+* the marginal overhead again, in one worker process: a 1-worker cluster kept for the
+  measurement, the bare sequence run as a task in its worker, (b) and (b2) through its
+  scheduler (fixed costs: no cluster start or close); steady state and slope against that
+  bare sequence. Each campaign above starts a fresh worker process, and what a run costs
+  differs by several % between processes; here it is one process throughout.
 * speed-up (b) / (c). Targets: speed-up >= 1.8; engine overhead per run <= 5 %.
 
 ``--mc N``: the first N runs of ``monte_carlo`` on every core, wall time with the cluster's
@@ -68,7 +73,9 @@ class Measured:
     sim_total_s: float  # sum of every row's sim_wall_s
 
 
-def campaign(spec: CampaignSpec, runs: list[RunSpec], workers: int | None) -> Measured:
+def campaign(
+    spec: CampaignSpec, runs: list[RunSpec], workers: int | None, scheduler: str | None = None
+) -> Measured:
     """One campaign in a fresh directory, with the time each row was stored."""
     at: list[float] = []
     sims: list[float] = []
@@ -79,7 +86,8 @@ def campaign(spec: CampaignSpec, runs: list[RunSpec], workers: int | None) -> Me
 
     with tempfile.TemporaryDirectory(prefix="bench-campaign-") as tmp:
         text = Path(spec.source).read_text(encoding="utf-8")
-        s = run_campaign(spec, runs, Path(tmp) / "out", text, workers=workers, on_row=on_row)
+        out = Path(tmp) / "out"
+        s = run_campaign(spec, runs, out, text, scheduler, workers, on_row=on_row)
         t_submit = time.perf_counter() - s.wall_s  # what follows wall_s's end is a return
     n = len(at)
     return Measured(
@@ -163,6 +171,7 @@ def grid(repeat: int) -> None:
     )
     whole_inside = (one.summary.wall_s - one.sim_total_s) / n
     print(f"  whole campaign - its rows' own bare run times, per run: {_ms(whole_inside, per_run)}")
+    same_worker(spec, runs, twice, repeat)
 
 
 def monte_carlo(n: int) -> None:
@@ -178,14 +187,62 @@ def monte_carlo(n: int) -> None:
     )
 
 
-def idle(seconds: float) -> None:
-    """CPU that an idle 1-worker LocalCluster uses, per process: Dask's defaults (the profiler
-    off) against the engine's ``LOCAL_CLUSTER_CONFIG``."""
+def local_cluster(config: dict[str, Any]) -> tuple[Any, Any]:
+    """(client, cluster): a LocalCluster of one single-threaded worker, like the engine's."""
     import logging
 
     import dask
-    import psutil  # type: ignore[import-untyped]
     from distributed import Client, LocalCluster
+
+    with dask.config.set(config):
+        cluster = LocalCluster(  # type: ignore[no-untyped-call]
+            n_workers=1,
+            threads_per_worker=1,
+            host="127.0.0.1",
+            dashboard_address=None,
+            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+            silence_logs=logging.ERROR,
+        )
+    return Client(cluster), cluster  # type: ignore[no-untyped-call]
+
+
+def same_worker(spec: CampaignSpec, runs: list[RunSpec], twice: list[RunSpec], repeat: int) -> None:
+    """The marginal cost per run with everything in one worker process: one 1-worker cluster
+    kept for the whole measurement, the bare sequence run as one task in its worker, the N- and
+    2N-run campaigns through its scheduler, in turn (``repeat`` times, best of each kept).
+    Fresh processes differ from each other by several % in what a run costs
+    (docs/campaigns.md), which the comparisons with this process's bare run carry."""
+    from hil_sim.campaign.engine import LOCAL_CLUSTER_CONFIG
+
+    n = len(runs)
+    client, cluster = local_cluster(LOCAL_CLUSTER_CONFIG)
+    try:
+        address = str(cluster.scheduler_address)
+        bares: list[float] = []
+        ones: list[Measured] = []
+        doubles: list[Measured] = []
+        for _ in range(repeat):
+            bares.append(float(client.submit(bare, runs, spec.controller, pure=False).result()))
+            ones.append(campaign(spec, runs, None, address))
+            doubles.append(campaign(spec, twice, None, address))
+    finally:
+        client.close()
+        cluster.close()
+    per_run = min(bares) / n
+    steady = min(m.steady_s for m in doubles) - per_run
+    one = min(m.summary.wall_s for m in ones)
+    slope = (min(m.summary.wall_s for m in doubles) - one) / n - per_run
+    print(
+        f"  in one worker process (a kept 1-worker cluster; bare there {per_run * 1e3:.1f} ms per "
+        f"run): engine overhead per run, marginal, steady state {_ms(steady, per_run)}; slope "
+        f"{_ms(slope, per_run)}  (target <= 5 %)"
+    )
+
+
+def idle(seconds: float) -> None:
+    """CPU that an idle 1-worker LocalCluster uses, per process: Dask's defaults (the profiler
+    off) against the engine's ``LOCAL_CLUSTER_CONFIG``."""
+    import psutil  # type: ignore[import-untyped]
 
     from hil_sim.campaign.engine import LOCAL_CLUSTER_CONFIG
 
@@ -195,16 +252,7 @@ def idle(seconds: float) -> None:
 
     base = {"distributed.worker.profile.enabled": False}
     for label, cfg in (("Dask defaults", base), ("the engine's", LOCAL_CLUSTER_CONFIG)):
-        with dask.config.set(cfg):
-            cluster = LocalCluster(  # type: ignore[no-untyped-call]
-                n_workers=1,
-                threads_per_worker=1,
-                host="127.0.0.1",
-                dashboard_address=None,
-                scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-                silence_logs=logging.ERROR,
-            )
-        client = Client(cluster)  # type: ignore[no-untyped-call]
+        client, cluster = local_cluster(cfg)
         me = psutil.Process()
         worker = psutil.Process(next(iter(client.run(os.getpid).values())))
         time.sleep(2.0)
@@ -216,7 +264,7 @@ def idle(seconds: float) -> None:
             f"(client, scheduler, nanny) {100 * (cpu_s(me) - a) / dt:.2f} % of a core, "
             f"the worker {100 * (cpu_s(worker) - b) / dt:.2f} %"
         )
-        client.close()  # type: ignore[no-untyped-call]
+        client.close()
         cluster.close()
 
 
