@@ -20,7 +20,9 @@ repositories; the PDFs' URLs and SHA-256 as those extractions give them):
   VUT test speed", the bands of that row in words (green 0 <= v < 5, yellow 5 <= v < 15, orange
   15 <= v < 30, brown 30 <= v < 40, red 40 <= v km/h), and the points per test speed. The bands
   of the other rows are a figure (no numbers in the text): here they are BeamNG's
-  ``beamng_ncap`` transcription of Safety Assist v9.1 (Nov 2021) 6.1.3, NOT verified.
+  ``beamng_ncap`` transcription of Safety Assist v9.1 (Nov 2021) 6.1.3, NOT verified (searched
+  again for a text of them, 2026-12-17, none found: docs/campaigns.md says where; another
+  project's measurement of the v10.4 figures agrees for CCRs 25-50 and CCRm 30-80 km/h).
 * [R152] UN Regulation No. 152 (AEBS for M1 and N1), as quoted from the Official Journal text
   (OJ L 2024/2497, consolidated up to Supplement 3 to the 02 series,
   https://eur-lex.europa.eu/eli/reg/2024/2497/oj/eng) and as an OCR of the original version
