@@ -45,13 +45,19 @@ EST_1X = {"gap_std_m": SIGMA[0], "rel_speed_std_mps": SIGMA[1], "rel_accel_std_m
 SCENARIOS = ("paper_partial", "paper_full", "lead_brake_hard_close")
 #: extra ``[estimator]`` keys for every noisy run (``--set``)
 EXTRA_ESTIMATOR: dict[str, Any] = {}
+#: every radar rate (500, 50, 20 Hz) with every latency (0, 20, 50 ms) at 1x noise, and the
+#: fastest and two slow-and-late radars at 2x
 CONDITIONS = (  # (noise scale, rate Hz, latency s)
     (1.0, 500.0, 0.0),
-    (2.0, 500.0, 0.0),
+    (1.0, 500.0, 0.02),
+    (1.0, 500.0, 0.05),
     (1.0, 50.0, 0.0),
     (1.0, 50.0, 0.02),
+    (1.0, 50.0, 0.05),
     (1.0, 20.0, 0.0),
+    (1.0, 20.0, 0.02),
     (1.0, 20.0, 0.05),
+    (2.0, 500.0, 0.0),
     (2.0, 50.0, 0.02),
     (2.0, 20.0, 0.05),
 )

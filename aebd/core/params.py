@@ -183,10 +183,7 @@ class LeadEstimatorParams:
     - ``partial_max_jerk_mps3``: jerk budget of partial braking (m/s^3): a recovery plan's
       pressure rate is held to ``j m r / (4 G)`` (Table 1's car: 1.6 MPa/s at 2.5) while it
       rises, by stretching its cubic to the same end value; the plan itself, its end value
-      (the FULL rule above), falling plans and FULL are unchanged; 0: off. Not for an urgent
-      plan: one that, stretched, would end later than ``TTC*(t0) - TTC_emerg`` (the time
-      before TTC* reaches TTC_emerg falling at 1 s/s) keeps the paper's cubic (a cut-in, a
-      late detection, a threat renewed during a release). Filtered path only.
+      (the FULL rule above), falling plans and FULL are unchanged; 0: off. Filtered path only.
     - ``rate_continuous_plans``: true (default): a new plan starts from the desired pressure
       extrapolated (Eq. 11) *and its rate* (``P'(0) = r0`` instead of 0), so neither the
       command nor the pressure rate steps at a plan boundary; false: from the command

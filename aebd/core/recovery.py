@@ -216,11 +216,6 @@ def plan_recovery(
         bound = max(max_rate_mpaps, abs(start_rate_mpaps))
         if max_rate_mpaps > 0.0 and end > p0 and peak_slope(pressure) > bound:
             shaped = budgeted_profile(p0, start_rate_mpaps, end, t, max_rate_mpaps)
-            # Urgent: a stretched plan must end before TTC* would reach TTC_emerg falling at
-            # 1 s/s (as it does while nothing changes); nearer (a cut-in, a late detection, a
-            # threat renewed during a release) the paper's cubic keeps its pace.
-            if shaped.duration_s > ttc_now_s - alg.ttc_emerg_s:
-                shaped = pressure
     return RecoveryPlan(t0_s, pressure, ttc, impulse, saturated, clamped, drive_torque_nm, shaped)
 
 

@@ -118,16 +118,3 @@ def test_full_braking_in_time_under_noise_rate_and_latency(
     assert not rep["collision"], describe(res)
     assert rep["first_full_s"] is not None, describe(res)
     assert rep["first_full_s"] <= f0 + 0.05 + latency_s + 1e-9, describe(res)
-
-
-@pytest.mark.parametrize("name", ["cut_in", "lead_brake_medium"])
-def test_urgent_plans_keep_the_papers_pace_with_the_estimator_on(name: str) -> None:
-    """Exact radar, the estimator forced on (``mode = "filter"``): a recovery that starts
-    with no time for a stretched plan (a cut-in at TTC* 2.2 s, a renewed threat) keeps the
-    paper's cubic, and the run stays in partial braking as on the paper's path. With the
-    budget stretching every rising plan both went FULL (cut_in 0.22 s after partial braking began)
-    (docs/algorithm.md 10.4; the rule itself: tests/core/test_recovery.py)."""
-    on = run_in_process(name, {"estimator": {"mode": "filter"}})
-    states = {s for _t, s in on.report["state_sequence"]}
-    assert "FULL" not in states and "PARTIAL_RECOVERY" in states, describe(on)
-    assert not on.report["collision"]

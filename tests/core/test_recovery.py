@@ -176,22 +176,3 @@ def test_impulse_equals_its_definition_with_the_physics_functions(grade: float) 
     )
     expected = inertia + drive * taus[-1] - r * simpson(rolls, x=taus) - r * simpson(forces, x=taus)
     assert impulse == pytest.approx(expected, rel=1e-6)
-
-
-@pytest.mark.parametrize(("ttc_s", "gap_m", "stretched"), [(4.5, 45.0, True), (2.5, 25.0, False)])
-def test_the_jerk_budget_stretches_only_a_plan_with_time_for_it(
-    ttc_s: float, gap_m: float, stretched: bool
-) -> None:
-    """With a budget of 1.6 MPa/s (2.5 m/s^3 on Table 1's car) a rising plan is stretched
-    (docs/algorithm.md 10.4) unless, stretched, it would end later than TTC* - TTC_emerg:
-    closing at 10 m/s on a lead braking at 1 m/s^2, at TTC* 4.5 s it is (1.5 MPa over
-    1.4 s); at 2.5 s (a cut-in) the paper's cubic is kept (3.8 MPa in 0.5 s)."""
-    lead = LeadExtrapolation(-1.0, 0.0, 0.0, -12.0, 5.0)
-    plan = plan_recovery(PARAMS, 0.0, ttc_s, 0.0, gap_m, -10.0, 25.0, lead, 0.0, 0.0, 0.0, 0.0, 1.6)
-    assert 1.5 * plan.pressure.value(0.5) / 0.5 > 1.6  # the paper's cubic is over the budget
-    if stretched:
-        assert plan.shaped is not plan.pressure
-        assert plan.shaped.duration_s > PARAMS.algorithm.recovery_time_s
-        assert plan.shaped.duration_s <= ttc_s - PARAMS.algorithm.ttc_emerg_s
-    else:
-        assert plan.shaped is plan.pressure
