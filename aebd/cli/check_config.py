@@ -51,18 +51,46 @@ def _check(args: argparse.Namespace) -> int:
         )
         return 2
     status = 0 if args.vehicle is None else _check_vehicle(args.vehicle)
-    if args.file is None:
-        return status
-    try:
-        config = load_config(args.file)
-    except ConfigError as err:
-        for line in err.errors:
-            print(line, file=sys.stderr)
-        return 2
-    print(f"OK {args.file}")
-    for line in summary(config):
-        print(f"  {line}")
+    config = AebdConfig()
+    if args.file is not None:
+        try:
+            config = load_config(args.file)
+        except ConfigError as err:
+            for line in err.errors:
+                print(line, file=sys.stderr)
+            return 2
+        print(f"OK {args.file}")
+        for line in summary(config):
+            print(f"  {line}")
+    if args.vehicle is not None and status == 0:
+        print(f"  {car_estimator(config, args.vehicle)}")
     return status
+
+
+def car_estimator(config: AebdConfig, vehicle: str) -> str:
+    """The lead-state estimator as the car's input stage sets it from ``config`` (a car
+    fills in its own defaults for the keys the configuration does not set:
+    docs/algorithm.md 10.5)."""
+    from aebd.codec import load_database
+    from aebd.runtime.vehicle_setup import vehicle_stages
+    from aebd.vehicles import load_profile
+
+    stage = vehicle_stages(
+        config, load_database(), load_profile(vehicle), transmitting=False, bus_clock=False
+    )[0]
+    est = stage.core_params(config.controller, config.estimator_keys).estimator
+    if not est.active:
+        return (
+            "estimator on this car: bypassed (the paper's path; the relative acceleration "
+            'from the bus, or with mode = "off" from the input stage\'s lead filter)'
+        )
+    return (
+        f"estimator on this car: on, accel_reported={str(est.accel_reported).lower()} "
+        f"gap_std_m={est.gap_std_m:g} rel_speed_std_mps={est.rel_speed_std_mps:g} "
+        f"latency_s={est.latency_s:g} ego_accel_filter_s={est.ego_accel_filter_s:g} "
+        f"partial_max_jerk_mps3={est.partial_max_jerk_mps3:g} "
+        f"partial_max_decel_mps2={est.partial_max_decel_mps2:g} (docs/algorithm.md 10.5)"
+    )
 
 
 def _check_vehicle(name_or_path: str) -> int:

@@ -432,3 +432,21 @@ def test_check_config_vehicle_with_an_unparseable_dbc(
     assert main(["check-config", "--vehicle", str(path)]) == 2
     (line,) = capsys.readouterr().err.splitlines()
     assert line.startswith(f"{path}: {tmp_path / 'garbage.dbc'}: cannot parse DBC: ")
+
+
+def test_check_config_shows_the_estimator_as_the_car_sets_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A car fills in its own [estimator] defaults for what the configuration leaves out
+    (docs/algorithm.md 10.5): check-config --vehicle says what the car will run."""
+    assert main(["check-config", "--vehicle", "toyota_rav4_2017"]) == 0
+    line = capsys.readouterr().out.splitlines()[-1]
+    assert line.startswith("  estimator on this car: on, accel_reported=false")
+    assert "ego_accel_filter_s=0.1 partial_max_jerk_mps3=0 partial_max_decel_mps2=0" in line
+    cfg = tmp_path / "aebd.toml"
+    cfg.write_text("[estimator]\npartial_max_jerk_mps3 = 2.5\n")
+    assert main(["check-config", str(cfg), "--vehicle", "hyundai_kona_ev_2019"]) == 0
+    assert "partial_max_jerk_mps3=2.5 partial_max_decel_mps2=0" in capsys.readouterr().out
+    cfg.write_text('[estimator]\nmode = "off"\n')
+    assert main(["check-config", str(cfg), "--vehicle", "toyota_rav4_2017"]) == 0
+    assert "estimator on this car: bypassed" in capsys.readouterr().out
