@@ -405,16 +405,30 @@ def _remember(
 
 
 def _eligible(
-    params: TrackSelectorParams, m: TrackMemory, is_lead: bool, curvature_pm: float, now_s: float
+    params: TrackSelectorParams,
+    m: TrackMemory,
+    is_lead: bool,
+    lead_pred: LeadFilterState | None,
+    curvature_pm: float,
+    now_s: float,
 ) -> bool:
-    if m.hits < params.confirm_samples or m.last_t_s != now_s:
+    """Whether a track may be the lead in this scan: reported now, in range, inside the
+    corridor (the entering width, the keeping width for the lead: rule 3), and confirmed by
+    its own history (rules 2 and 4) or, inside the keeping width, where the lead's filter
+    predicts the lead's object (``lead_pred``; rule 7)."""
+    if m.last_t_s != now_s:
         return False
     x = m.long_dist_m
     if not (params.min_range_m <= x <= params.max_range_m):
         return False
     dy = m.lat_dist_m - path_offset_m(params, curvature_pm, x)
-    half = params.keep_half_width_m if is_lead else params.enter_half_width_m
-    if not (-half <= dy <= half):
+    keep = params.keep_half_width_m
+    if not (-keep <= dy <= keep):
+        return False
+    if lead_pred is not None and _near(params, lead_pred, m):
+        return True
+    half = keep if is_lead else params.enter_half_width_m
+    if not (-half <= dy <= half) or m.hits < params.confirm_samples:
         return False
     if m.moving_hits >= params.moving_confirm_samples:
         return True
@@ -493,9 +507,7 @@ def select_lead(
     current: TrackMemory | None = None
     for m in new.values():
         is_lead = m.track_id == lead_id
-        if not _eligible(params, m, is_lead, kappa, now_s) and not (
-            lead_pred is not None and _continues_lead(params, m, lead_pred, kappa, now_s)
-        ):
+        if not _eligible(params, m, is_lead, lead_pred, kappa, now_s):
             continue
         if is_lead:
             current = m
@@ -573,26 +585,6 @@ def select_lead(
         reason,
         offset,
     )
-
-
-def _continues_lead(
-    params: TrackSelectorParams,
-    m: TrackMemory,
-    lead_pred: LeadFilterState,
-    curvature_pm: float,
-    now_s: float,
-) -> bool:
-    """Whether a track not eligible on its own history (too new, or a stationary object not
-    yet confirmed) is the lead's object: reported now, in range, inside the corridor the
-    lead keeps, and where the lead's filter predicts it (gap and relative speed)."""
-    if m.last_t_s != now_s:
-        return False
-    x = m.long_dist_m
-    if not (params.min_range_m <= x <= params.max_range_m):
-        return False
-    dy = m.lat_dist_m - path_offset_m(params, curvature_pm, x)
-    half = params.keep_half_width_m
-    return -half <= dy <= half and _near(params, lead_pred, m)
 
 
 def _near(params: TrackSelectorParams, pred: LeadFilterState, m: TrackMemory) -> bool:
