@@ -25,6 +25,7 @@ import aebd
 from aebd import icd
 
 from .crc import id_prefix
+from .dbc_load import parsed_once
 from .errors import CodecError
 from .messages import ALL_MESSAGES, Message, message_name, signal_names
 
@@ -97,11 +98,23 @@ def default_dbc_path() -> Path:
     raise CodecError(f"cannot find the project's DBC (tried {tried})")
 
 
+#: Loaded databases by (path, content), as :func:`aebd.codec.dbc_load.load_dbc` keeps the
+#: car profiles' DBCs: every simulator, control cycle and campaign run in one process shares
+#: one parse (4.9 ms); an edited file is loaded again. The databases are only read.
+_LOADED: dict[tuple[str, bytes], AebDatabase] = {}
+
+
 def load_database(dbc_path: str | Path | None = None) -> AebDatabase:
-    """Load and check a DBC (None: the project's); any problem is one :class:`CodecError`."""
+    """Load and check a DBC (None: the project's); any problem is one :class:`CodecError`.
+    The same file with the same content gives the same :class:`AebDatabase` (loaded once)."""
     path = default_dbc_path() if dbc_path is None else Path(dbc_path)
     if not path.is_file():
         raise CodecError(f"{path}: DBC not found")
+    return parsed_once(_LOADED, path, _load_database, CodecError)
+
+
+def _load_database(path: Path, raw: bytes) -> AebDatabase:
+    del raw  # cantools reads the file itself (its own decoding of a DBC)
     try:
         dbc = cantools.database.load_file(str(path), database_format="dbc", strict=True)
     except Exception as exc:  # cantools raises many types; all mean "unusable DBC"

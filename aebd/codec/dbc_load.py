@@ -23,10 +23,11 @@ the file and the reason (no traceback reaches the user).
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
 from itertools import combinations
 from pathlib import Path
-from typing import Any, Final
+from typing import Any, Final, TypeVar
 
 import cantools
 
@@ -173,6 +174,7 @@ def _parse(text: str, strict: bool) -> Any:
 #: (a replay, a campaign's runs, hil_sim beside aebd in one process) parses each file once.
 #: Keyed on the bytes, so an edited file is parsed again; the databases are only read.
 _PARSED: dict[tuple[str, bytes], LoadedDbc] = {}
+_T = TypeVar("_T")
 MAX_PARSED: Final = 8
 
 
@@ -180,19 +182,29 @@ def load_dbc(path: str | Path) -> LoadedDbc:
     """Load a DBC as published; see the module docstring. :class:`DbcLoadError` if unusable.
 
     The same file with the same content gives the same :class:`LoadedDbc` (parsed once)."""
-    path = Path(path)
+    return parsed_once(_PARSED, Path(path), _load, DbcLoadError)
+
+
+def parsed_once(
+    cache: dict[tuple[str, bytes], _T],
+    path: Path,
+    parse: Callable[[Path, bytes], _T],
+    error: type[CodecError],
+) -> _T:
+    """``parse(path, content)``, kept in ``cache`` by (path, content): the same file with the
+    same bytes is parsed once, an edited one again; the oldest entry is dropped beyond
+    :data:`MAX_PARSED`. A file that cannot be read is ``error``, in one line."""
     try:
         raw = path.read_bytes()
     except OSError as err:
-        raise DbcLoadError(f"{path}: cannot read DBC: {err.strerror or err}") from None
+        raise error(f"{path}: cannot read DBC: {err.strerror or err}") from None
     key = (str(path), raw)
-    loaded = _PARSED.get(key)
-    if loaded is None:
-        loaded = _load(path, raw)
-        if len(_PARSED) >= MAX_PARSED:
-            del _PARSED[next(iter(_PARSED))]
-        _PARSED[key] = loaded
-    return loaded
+    value = cache.get(key)
+    if value is None:
+        if len(cache) >= MAX_PARSED:
+            del cache[next(iter(cache))]
+        value = cache[key] = parse(path, raw)
+    return value
 
 
 def _load(path: Path, raw: bytes) -> LoadedDbc:

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from aebd.codec import load_database
 from hil_sim.campaign.controller import ControllerLookupError, load_controller
 from hil_sim.campaign.runs import RunSpec
 from hil_sim.campaign.spec import CampaignError, CampaignSpec
@@ -98,7 +99,7 @@ def warm(controller: str) -> str:
     finally:
         a.shutdown()
         b.shutdown()
-    w.database()
+    load_database()
     w.aebd_version()
     digest = w.source_hash()
     gc.collect()

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from aebd.codec import AebDatabase, load_database
+from aebd.codec import load_database
 from hil_sim.campaign.controller import load_controller
 from hil_sim.campaign.runs import RunSpec, column
 from hil_sim.campaign.spec import Criterion
@@ -74,13 +74,6 @@ def source_hash() -> str:
         h.update(str(path.relative_to(root)).encode())
         h.update(path.read_bytes())
     return h.hexdigest()[:16]
-
-
-@cache
-def database() -> AebDatabase:
-    """The project's DBC, loaded once per process for every run's simulator (read-only: the
-    tx counters are the encoder's, per run; aebd's plugin shares its own copy the same way)."""
-    return load_database()
 
 
 @cache
@@ -207,7 +200,7 @@ def run_in_process(run: RunSpec, controller: str, time_limit_s: float = math.inf
             sim_bus,
             "lockstep",
             bus_name="pair",
-            db=database(),
+            db=load_database(),  # parsed once per process (load_database's cache)
             after_clock=pump,
             progress=check_time,
         )
