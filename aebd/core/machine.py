@@ -134,7 +134,7 @@ def _eval_plan(params: ControllerParams, k: _Tick, plan: RecoveryPlan, now_s: fl
         # Filtered path (docs/algorithm.md 10.4): the cubic shapes the net wheel torque
         # 4 G P - T_s, the drive torque actually on the bus replacing the t0 value held in
         # the plan.
-        gain = 4.0 * params.vehicle.brake_gain_nm_per_mpa
+        gain = params.vehicle.brake_torque_nm_per_mpa
         offset = (k.drive_torque_nm - plan.drive_torque_nm) / gain
         offset_rate = k.drive_torque_rate_nmps / gain
     p, cmd = command_mpa(
@@ -201,7 +201,7 @@ def _new_plan(
         # (section 2.3: "the partial braking ... could not perform a rapid enough recovery").
         veh = params.vehicle
         p_end = plan.pressure.value(plan.pressure.duration_s)
-        if 4.0 * veh.brake_gain_nm_per_mpa * p_end / (veh.mass_kg * veh.rolling_radius_m) > cap:
+        if veh.brake_torque_nm_per_mpa * p_end / (veh.mass_kg * veh.rolling_radius_m) > cap:
             _full(params, k)
             k.reason = "recovery>partial_max"
             return
@@ -229,7 +229,7 @@ def _filtered_start(params: ControllerParams, st: ControllerState) -> tuple[floa
         p0 = extrapolate(st.command_1_mpa, st.command_2_mpa)
         r0 = 0.0
     veh = params.vehicle
-    gain = 4.0 * veh.brake_gain_nm_per_mpa
+    gain = veh.brake_torque_nm_per_mpa
     return p0, r0, est.partial_max_jerk_mps3 * veh.mass_kg * veh.rolling_radius_m / gain
 
 
@@ -381,8 +381,9 @@ def _step(
         k.fcw_allowed = False
     else:
         k.drive_torque_nm = inputs.drive_torque_nm
-        k.drive_torque_rate_nmps = _drive_torque_rate(params, st, inputs.drive_torque_nm, now_s)
         filtered = params.estimator.active
+        if filtered and params.estimator.drive_torque_feedforward:  # its only reader
+            k.drive_torque_rate_nmps = _drive_torque_rate(params, st, k.drive_torque_nm, now_s)
         if filtered and inputs.lead_valid:
             estimate, inputs = _estimated_inputs(params, st.estimate, inputs, now_s, k)
             lead_inputs = inputs

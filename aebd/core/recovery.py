@@ -200,7 +200,7 @@ def plan_recovery(
     lead_speed = ego_speed_mps + rel_speed_mps
     ego = plan_ego(ttc, gap_m, rel_speed_mps, lead_speed, lead, alg.ego_solver_steps)
     impulse, saturated = required_impulse_nms(params, ego, drive_torque_nm, road_grade_pct)
-    integral_mpas = impulse / (4.0 * params.vehicle.brake_gain_nm_per_mpa)
+    integral_mpas = impulse / params.vehicle.brake_torque_nm_per_mpa
     p_max = alg.max_pressure_mpa
     if alg.pressure_profile == "step":
         level = integral_mpas / t

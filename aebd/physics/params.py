@@ -60,6 +60,13 @@ class VehicleParams:
     rolling_resistance_coeff: float = 0.012  # f_r at low speed
     rolling_resistance_speed_coeff_spm: float = 0.0  # f_r = c0 + c1 * v
 
+    @property
+    def brake_torque_nm_per_mpa(self) -> float:
+        """The four wheels' brake torque per MPa of pressure, ``4 G`` (Eq. 9 summed): the
+        gain between the paper's pressure P and a wheel torque, force ``4 G P / r`` or
+        deceleration ``4 G P / (m r)``."""
+        return 4.0 * self.brake_gain_nm_per_mpa
+
     def __post_init__(self) -> None:
         s = "vehicle"
         finite_fields(s, self)

@@ -149,7 +149,7 @@ def command_value_si(spec: OutputSpec, profile: VehicleProfile, cmd: AebBrakeCmd
         return 0.0
     else:
         params = profile.params
-        value = 4.0 * params.brake_gain_nm_per_mpa * p / params.rolling_radius_m
+        value = params.brake_torque_nm_per_mpa * p / params.rolling_radius_m
         if spec.kind == "decel_mps2":
             value /= params.mass_kg
     value = min(max(value, 0.0), spec.limit)
@@ -468,7 +468,7 @@ class ProfileCodec:
             pressure = magnitude
         else:
             force_n = magnitude * params.mass_kg if spec.kind == "decel_mps2" else magnitude
-            pressure = force_n * params.rolling_radius_m / (4.0 * params.brake_gain_nm_per_mpa)
+            pressure = force_n * params.rolling_radius_m / params.brake_torque_nm_per_mpa
         if spec.active:
             active = all(abs(phys(k) - v) < 1e-9 for k, v in spec.active.items())
         else:
