@@ -1,41 +1,45 @@
 """Campaign engine figures: runs per minute on 1 and 2 workers (the Euro NCAP grid), the
 engine's overhead per run against a bare in-process run, a 1,000-run Monte Carlo.
 
-    .venv/bin/python bench/bench_campaign.py [--grid] [--mc N] [--repeat 1] [--idle S]
+    .venv/bin/python bench/bench_campaign.py [--grid] [--repeat R] [--blocks B] [--mc N]
+        [--penalty BLOCKS] [--idle S]
 
-``--grid`` (default when nothing is asked), each ``--repeat`` times in turn, best of them kept
-per figure: the N = 24 runs of ``euro_ncap_ccr`` (a) one after another in this process, bare
-(``run_in_process``: the simulator and the controller on a PairBus, no Dask, no row), (b) as a
-campaign on a LocalCluster of 1 worker, (b2) the same with the grid twice (2N runs: the
-second copy under other run ids), (c) on 2 workers. What is printed:
+On a shared machine the speed of the same CPU-bound code drifts by 5-15 % from one minute to
+the next, in CPU time as in wall time (docs/campaigns.md), more than the 5 % being measured.
+So every comparison below is made within one repetition, whose measurements are seconds
+apart, and the median of the repetitions is printed with their range; and the overhead is
+also composed of three figures that do not depend on comparing two moments.
+
+``--grid`` (default when nothing is asked), ``--repeat`` times, the order rotated each time:
+the N = 24 runs of ``euro_ncap_ccr`` (a) one after another in this process, bare
+(``run_in_process``: the simulator and the controller on a PairBus, no Dask, no row); as a
+campaign on a fresh LocalCluster (b) of 1 worker, (b4) the same with the grid 4 times (4N
+runs: the copies under other run ids), (c) and (c4) the same on 2 workers. Printed:
 
 * bare: ms per run of (a), the reference of every percentage.
-* campaign wall time: from the first submission to the end (the last row, then the store
-  flushed, the client and the cluster closed, ``results.parquet`` written); the cluster's start
-  is not in it, printed apart. Runs per minute from it.
+* campaign wall time, best: from the first submission to the end (the last row, then the
+  store flushed, the client and the cluster closed, ``results.parquet`` written); the cluster's
+  start is not in it, printed apart.
+* speed-up (b) / (c) on the grid, and (b4) / (c4): runs per minute over 4N runs, where the
+  fixed costs weigh a quarter as much. Target >= 1.8.
 * fixed costs, once per campaign: the cluster's start; the first row's delay beyond one bare
-  run (the tasks submitted, the first one sent, a fresh worker's first run); the end (wall
-  time after the last row: store flushed, client and cluster closed, Parquet written).
-* per-run marginal overhead, what each further run costs beyond a bare run, two ways:
-  steady state, the mean interval between consecutive rows of (b2) (one worker busy all the
-  time: the run, the task's dispatch, the row built, sent and stored) minus the bare run;
-  and the slope, ((b2) - (b)) / N minus the bare run (the fixed costs cancel). Both compare
-  the worker with (a), measured at another moment: on a shared machine the CPU a run costs
-  drifts by several % from one minute to the next (docs/campaigns.md), so also printed: the
-  steady interval minus the rows' own bare run times (``sim_wall_s``, measured inside the
-  worker at the same moment), which is the engine's own cost per run.
-* the old figure, whole campaign minus bare: ((b) - (a)) / N, fixed costs included (spread
-  over 24 runs), with its end-of-campaign share.
-* the marginal overhead again, in one worker process: a 1-worker cluster kept for the
-  measurement, the bare sequence run as a task in its worker, (b) and (b2) through its
-  scheduler (fixed costs: no cluster start or close); steady state and slope against that
-  bare sequence. Each campaign above starts a fresh worker process, and what a run costs
-  differs by several % between processes; here it is one process throughout.
-* speed-up (b) / (c). Targets: speed-up >= 1.8; engine overhead per run <= 5 %.
+  run (the tasks submitted, the first one sent, a fresh worker's first run); the end.
+* overhead per run against (a): steady state (the interval between rows of (b4) / bare run -
+  1), slope (((b4) - (b)) / 3N / bare run - 1, the fixed costs cancel), and the whole campaign
+  (b) / (a) - 1, fixed costs included. Target <= 5 %.
+* the three stable figures: the engine's own cost per run, measured at the same moment (the
+  interval between rows minus the rows' own run times ``sim_wall_s``); the task's penalty, what
+  a run costs more as its own task than in a loop in the same worker (``--blocks`` blocks of 4
+  runs, each as one task then as 4 tasks: seconds apart, many times); the fixed costs over N
+  runs and over 1,000. Their sum is the overhead per run.
+* in one worker process (a kept 1-worker cluster, pinned like the engine's): the whole and
+  marginal overhead against the bare sequence run as a task in that worker, in wall time and
+  in CPU time of every process (psutil), and the CPU share of the campaign's own process.
 
-``--mc N``: the first N runs of ``monte_carlo`` on every core, wall time with the cluster's
-start. ``--idle S``: the CPU an idle 1-worker cluster takes from the runs, with Dask's defaults
-and with the engine's configuration. Machine: ``nproc`` cores, shared.
+``--penalty BLOCKS``: the task's penalty alone, pinned and not, ``--repeat`` times. ``--mc N``:
+the first N runs of ``monte_carlo`` on every core, wall time with the cluster's start.
+``--idle S``: the CPU an idle 1-worker cluster takes from the runs, with Dask's defaults and
+with the engine's configuration. Machine: ``nproc`` cores, shared.
 """
 
 from __future__ import annotations
@@ -46,6 +50,7 @@ import os
 import statistics
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -103,75 +108,124 @@ def _ms(seconds: float, per_run: float) -> str:
     return f"{seconds * 1e3:+.1f} ms = {100.0 * seconds / per_run:+.1f} %"
 
 
-def grid(repeat: int) -> None:
+def spread(values: list[float], fmt: str = "{:+.1%}") -> str:
+    """The median of the repetitions, and their range."""
+    lo, mid, hi = min(values), statistics.median(values), max(values)
+    return (
+        f"median {fmt.format(mid)} (from {fmt.format(lo)} to {fmt.format(hi)}, {len(values)} runs)"
+    )
+
+
+def copies(runs: list[RunSpec], k: int) -> list[RunSpec]:
+    """The grid ``k`` times over, the copies under other run ids."""
+    n = len(runs)
+    out = list(runs)
+    for c in range(1, k):
+        out += [
+            dataclasses.replace(r, index=c * n + r.index, run_id=f"{r.run_id}-{c + 1}")
+            for r in runs
+        ]
+    return out
+
+
+def grid(repeat: int, blocks: int) -> None:
     spec = load_campaign("euro_ncap_ccr")
     runs = expand(spec)
     n = len(runs)
-    twice = runs + [dataclasses.replace(r, index=n + r.index, run_id=f"{r.run_id}-2") for r in runs]
-    t_bares: list[float] = []
+    many = copies(runs, 4)
+    bares: list[float] = []
     ones: list[Measured] = []
-    doubles: list[Measured] = []
+    ones_many: list[Measured] = []
     twos: list[Measured] = []
-    for _ in range(repeat):  # in turn, so that each sees the machine of the same minutes
-        t_bares.append(bare(runs, spec.controller))
-        ones.append(campaign(spec, runs, 1))
-        doubles.append(campaign(spec, twice, 1))
-        twos.append(campaign(spec, runs, 2))
-    t_bare = min(t_bares)
-    one = min(ones, key=lambda m: m.summary.wall_s)
-    dbl = min(doubles, key=lambda m: m.summary.wall_s)
-    two = min(twos, key=lambda m: m.summary.wall_s)
-    per_run = t_bare / n
-    print(f"Euro NCAP CCR grid: {n} runs, {os.cpu_count()} cores, best of {repeat}")
+    twos_many: list[Measured] = []
+    for i in range(repeat):  # in turn, so that each sees the machine of the same minutes
+        steps: list[Callable[[], None]] = [
+            lambda: bares.append(bare(runs, spec.controller)),
+            lambda: ones.append(campaign(spec, runs, 1)),
+            lambda: ones_many.append(campaign(spec, many, 1)),
+            lambda: twos.append(campaign(spec, runs, 2)),
+            lambda: twos_many.append(campaign(spec, many, 2)),
+        ]
+        for step in steps[i % 5 :] + steps[: i % 5]:  # a drift does not favour one of them
+            step()
+    per_run = min(bares) / n
+    print(f"Euro NCAP CCR grid: {n} runs, {os.cpu_count()} cores, {repeat} repetitions")
     print(
-        f"  bare, in process, one after another: {t_bare:7.2f} s  "
+        f"  bare, in process, one after another: {min(bares):7.2f} s best  "
         f"({per_run * 1e3:.1f} ms per run, {60.0 / per_run:.0f} runs/min)"
     )
-    for label, m, k in (("1 worker ", one, n), ("1 worker ", dbl, 2 * n), ("2 workers", two, n)):
+    for label, ms, k in (
+        ("1 worker ", ones, n),
+        ("1 worker ", ones_many, 4 * n),
+        ("2 workers", twos, n),
+        ("2 workers", twos_many, 4 * n),
+    ):
+        m = min(ms, key=lambda m: m.summary.wall_s)
         s = m.summary
         print(
-            f"  campaign, {label}, {k} runs: {s.wall_s:7.2f} s  ({k / s.wall_s * 60.0:.0f} "
+            f"  campaign, {label}, {k:3d} runs: {s.wall_s:6.2f} s best  ({k / s.wall_s * 60.0:.0f} "
             f"runs/min; cluster start {s.startup_s:.2f} s; first row after "
             f"{m.first_row_s:.3f} s; after the last row {s.wall_s - s.last_row_s:.3f} s)"
         )
+
+    # Each repetition's own ratios: their measurements were a minute, not ten, apart.
+    def ratios(a: list[Measured], b: list[Measured]) -> list[float]:
+        return [x.summary.wall_s / y.summary.wall_s for x, y in zip(a, b, strict=True)]
+
     print(
-        f"  speed-up 2 workers / 1 worker: {one.summary.wall_s / two.summary.wall_s:.2f} x"
-        "  (target >= 1.8)"
+        f"  speed-up 2 workers / 1 worker, the grid ({n} runs): "
+        f"{spread(ratios(ones, twos), '{:.2f} x')}  (target >= 1.8)"
     )
-    first = min(m.first_row_s for m in ones) - per_run
-    end = min(m.summary.wall_s - m.summary.last_row_s for m in ones)
-    start = min(m.summary.startup_s for m in ones)
     print(
-        f"  fixed costs per campaign (1 worker): cluster start {start:.2f} s (not in the wall "
-        f"time); first row beyond a bare run {first * 1e3:+.0f} ms; end (store flushed, client "
-        f"and cluster closed, Parquet written) {end * 1e3:.0f} ms"
+        f"  speed-up 2 workers / 1 worker, runs per minute over the grid 4 times ({4 * n} runs): "
+        f"{spread(ratios(ones_many, twos_many), '{:.2f} x')}  (target >= 1.8)"
     )
-    steady = min(m.steady_s for m in doubles) - per_run
+    first = statistics.median(m.first_row_s for m in ones) - per_run
+    end = statistics.median(m.summary.wall_s - m.summary.last_row_s for m in ones)
+    start = statistics.median(m.summary.startup_s for m in ones)
     print(
-        f"  engine overhead per run, marginal, steady state ({2 * n} runs: interval between "
-        f"rows - bare run): {_ms(steady, per_run)} of a bare run  (target <= 5 %)"
+        f"  fixed costs per campaign (1 worker, medians): cluster start {start:.2f} s (not in "
+        f"the wall time); first row beyond a bare run {first * 1e3:+.0f} ms; end (store "
+        f"flushed, client and cluster closed, Parquet written) {end * 1e3:.0f} ms"
     )
-    slope = (dbl.summary.wall_s - one.summary.wall_s) / n - per_run
-    fixed = one.summary.wall_s - n * (per_run + slope)
+    bare_of = [b / n for b in bares]
+    steady = [m.steady_s / b - 1.0 for m, b in zip(ones_many, bare_of, strict=True)]
     print(
-        f"  engine overhead per run, marginal, slope (({2 * n} runs - {n} runs) / {n} - bare "
-        f"run): {_ms(slope, per_run)}  (target <= 5 %); the fixed part of the wall time "
-        f"it leaves: {fixed:.3f} s"
+        f"  engine overhead per run, marginal, steady state (interval between rows of {4 * n} "
+        f"runs / bare run - 1), each repetition against its own bare sequence: "
+        f"{spread(steady)}  (target <= 5 %)"
     )
-    inside = min(m.steady_s - m.steady_sim_s for m in doubles)
+    slope = [
+        ((m4.summary.wall_s - m1.summary.wall_s) / (3 * n)) / b - 1.0
+        for m1, m4, b in zip(ones, ones_many, bare_of, strict=True)
+    ]
     print(
-        f"  engine overhead per run, marginal, against the worker's own bare run times "
-        f"(interval between rows - sim_wall_s): {_ms(inside, per_run)}"
+        f"  engine overhead per run, marginal, slope (({4 * n} runs - {n} runs) / {3 * n} / "
+        f"bare run - 1): {spread(slope)}  (target <= 5 %)"
     )
-    over = (one.summary.wall_s - t_bare) / n
-    tail = (one.summary.wall_s - one.summary.last_row_s) / n
+    whole = [m.summary.wall_s / b - 1.0 for m, b in zip(ones, bares, strict=True)]
     print(
-        f"  whole campaign - bare, per run ({n} runs, 1 worker; fixed costs but the cluster's "
-        f"start included): {_ms(over, per_run)}, of which the end {_ms(tail, per_run)}"
+        f"  whole campaign / bare - 1 ({n} runs, 1 worker; the fixed costs but the cluster's "
+        f"start included): {spread(whole)}"
     )
-    whole_inside = (one.summary.wall_s - one.sim_total_s) / n
-    print(f"  whole campaign - its rows' own bare run times, per run: {_ms(whole_inside, per_run)}")
-    same_worker(spec, runs, twice, repeat)
+    inside = statistics.median((m.steady_s - m.steady_sim_s) / m.steady_sim_s for m in ones_many)
+    print(
+        f"  the engine's own cost per run, measured at the same moment (interval between rows "
+        f"- the rows' own run times sim_wall_s, {4 * n} runs): median {inside:+.1%}"
+    )
+    pen = task_penalty(spec, runs, blocks, True)[0]
+    print(
+        f"  a run as its own task against the same run in a loop, same worker ({blocks} blocks "
+        f"of 4, pinned): wall {pen:+.1%}"
+    )
+    for k in (n, 1000):
+        fixed = (first + end) / (k * per_run)
+        print(
+            f"  engine overhead per run, composed of the three stable figures (own cost + the "
+            f"task's penalty + fixed costs / {k} runs): {inside:+.1%} {pen:+.1%} {fixed:+.1%} "
+            f"= {inside + pen + fixed:+.1%}  (target <= 5 %)"
+        )
+    same_worker(spec, runs, many, repeat)
 
 
 def monte_carlo(n: int) -> None:
@@ -206,49 +260,153 @@ def local_cluster(config: dict[str, Any]) -> tuple[Any, Any]:
     return Client(cluster), cluster  # type: ignore[no-untyped-call]
 
 
-def same_worker(spec: CampaignSpec, runs: list[RunSpec], twice: list[RunSpec], repeat: int) -> None:
-    """The marginal cost per run with everything in one worker process: one 1-worker cluster
-    kept for the whole measurement, the bare sequence run as one task in its worker, the N- and
-    2N-run campaigns through its scheduler, in turn (``repeat`` times, best of each kept).
-    Fresh processes differ from each other by several % in what a run costs
-    (docs/campaigns.md), which the comparisons with this process's bare run carry."""
+def bare_timed(runs: list[RunSpec], controller: str) -> tuple[float, float]:
+    """(wall s, CPU s of this process) for the runs one after another, after a warm-up run."""
+    run_in_process(runs[0], controller)
+    c0, t0 = time.process_time(), time.perf_counter()
+    for run in runs:
+        run_in_process(run, controller)
+    return time.perf_counter() - t0, time.process_time() - c0
+
+
+def cpu_s(p: Any) -> float:
+    t = p.cpu_times()
+    return float(t.user + t.system)
+
+
+def same_worker(spec: CampaignSpec, runs: list[RunSpec], many: list[RunSpec], repeat: int) -> None:
+    """The cost per run with everything in one worker process: one 1-worker cluster kept for
+    the whole measurement, its worker pinned and warmed as the engine's own local workers are,
+    the bare sequence run as one task in that worker, the N- and kN-run campaigns through its
+    scheduler, in turn, ``repeat`` times. Wall time, and CPU time: this process (client,
+    scheduler, nanny) plus the worker, read with psutil. CPU time is what the engine costs
+    whether or not a core was free for it; it leaves out the time a process waited for a core
+    (other processes, other machines on the host), which is most of what makes the wall times
+    of two minutes differ."""
+    import psutil  # type: ignore[import-untyped]
+
     from hil_sim.campaign.engine import LOCAL_CLUSTER_CONFIG
+    from hil_sim.campaign.worker_setup import PLUGIN_NAME, WorkerSetup, local_cores
 
     n = len(runs)
     client, cluster = local_cluster(LOCAL_CLUSTER_CONFIG)
+    walls: list[tuple[float, float, float]] = []  # bare, N runs, kN runs
+    cpus: list[tuple[float, float, float]] = []
+    main_share: list[float] = []
     try:
+        client.register_plugin(WorkerSetup(spec.controller, local_cores(1)), name=PLUGIN_NAME)
         address = str(cluster.scheduler_address)
-        bares: list[float] = []
-        ones: list[Measured] = []
-        doubles: list[Measured] = []
+        me = psutil.Process()
+        worker = psutil.Process(next(iter(client.run(os.getpid).values())))
+
+        def both() -> float:
+            return cpu_s(me) + cpu_s(worker)
+
         for _ in range(repeat):
-            bares.append(float(client.submit(bare, runs, spec.controller, pure=False).result()))
-            ones.append(campaign(spec, runs, None, address))
-            doubles.append(campaign(spec, twice, None, address))
+            m0 = cpu_s(me)
+            wall_b, cpu_b = client.submit(bare_timed, runs, spec.controller, pure=False).result()
+            cpu_b += cpu_s(me) - m0  # this process idles meanwhile: counted on both sides
+            c0 = both()
+            m1 = campaign(spec, runs, None, address)
+            c1 = both()
+            m0 = cpu_s(me)
+            m2 = campaign(spec, many, None, address)
+            c2 = both()
+            walls.append((wall_b, m1.summary.wall_s, m2.summary.wall_s))
+            cpus.append((cpu_b, c1 - c0, c2 - c1))
+            main_share.append((cpu_s(me) - m0) / len(many))
     finally:
         client.close()
         cluster.close()
-    per_run = min(bares) / n
-    steady = min(m.steady_s for m in doubles) - per_run
-    one = min(m.summary.wall_s for m in ones)
-    slope = (min(m.summary.wall_s for m in doubles) - one) / n - per_run
+    per_run = min(w[0] for w in walls) / n
+    for label, data in (("wall time", walls), ("CPU time", cpus)):
+        whole = [one / b - 1.0 for b, one, _ in data]
+        extra = len(many) - n
+        marginal = [((more - one) / extra) / (b / n) - 1.0 for b, one, more in data]
+        print(
+            f"  in one worker process (kept 1-worker cluster, pinned; bare there "
+            f"{per_run * 1e3:.1f} ms per run), {label}, each repetition against its own bare "
+            f"sequence:\n    whole campaign ({n} runs, fixed costs included) {spread(whole)};"
+            f"\n    marginal (({len(many)} - {n} runs) / {extra} / bare run - 1) {spread(marginal)}"
+            "  (target <= 5 %)"
+        )
+    cpu_per_run = statistics.median(c[0] for c in cpus) / n
     print(
-        f"  in one worker process (a kept 1-worker cluster; bare there {per_run * 1e3:.1f} ms per "
-        f"run): engine overhead per run, marginal, steady state {_ms(steady, per_run)}; slope "
-        f"{_ms(slope, per_run)}  (target <= 5 %)"
+        f"    of the CPU: this process (client, scheduler, nanny) "
+        f"{statistics.median(main_share) * 1e3:.1f} ms per run = "
+        f"{statistics.median(main_share) / cpu_per_run:+.1%} of a bare run's CPU "
+        f"({cpu_per_run * 1e3:.1f} ms)"
     )
+
+
+def timed_run(run: RunSpec, controller: str) -> tuple[float, float]:
+    """(wall s, CPU s of this thread) of one bare run."""
+    t0, c0 = time.perf_counter(), time.thread_time()
+    run_in_process(run, controller)
+    return time.perf_counter() - t0, time.thread_time() - c0
+
+
+def timed_loop(runs: list[RunSpec], controller: str) -> list[tuple[float, float]]:
+    return [timed_run(run, controller) for run in runs]
+
+
+def task_penalty(spec: CampaignSpec, runs: list[RunSpec], blocks: int, pin: bool) -> list[float]:
+    """What a run costs more as its own task than in a loop, in the same worker at nearly the
+    same moment: ``blocks`` times, 4 runs as one task (a loop), then the same 4 runs as 4
+    queued tasks, each run timed inside the worker. Returns the wall and CPU ratios (tasks /
+    loop - 1) of all blocks together, and the medians of the blocks' ratios."""
+    from hil_sim.campaign.engine import LOCAL_CLUSTER_CONFIG
+    from hil_sim.campaign.worker_setup import PLUGIN_NAME, WorkerSetup, local_cores
+
+    client, cluster = local_cluster(LOCAL_CLUSTER_CONFIG)
+    loop_w = loop_c = task_w = task_c = 0.0
+    ratios_w: list[float] = []
+    ratios_c: list[float] = []
+    try:
+        cores = local_cores(1) if pin else ()
+        client.register_plugin(WorkerSetup(spec.controller, cores), name=PLUGIN_NAME)
+        client.submit(timed_loop, runs[:2], spec.controller, pure=False).result()
+        k = 4
+        for i in range(blocks):
+            block = [runs[(i * k + j) % len(runs)] for j in range(k)]
+            a = client.submit(timed_loop, block, spec.controller, pure=False).result()
+            futures = [client.submit(timed_run, r, spec.controller, pure=False) for r in block]
+            b = [f.result() for f in futures]
+            aw, ac = sum(x[0] for x in a), sum(x[1] for x in a)
+            bw, bc = sum(x[0] for x in b), sum(x[1] for x in b)
+            loop_w, loop_c, task_w, task_c = loop_w + aw, loop_c + ac, task_w + bw, task_c + bc
+            ratios_w.append(bw / aw - 1.0)
+            ratios_c.append(bc / ac - 1.0)
+    finally:
+        client.close()
+        cluster.close()
+    return [
+        task_w / loop_w - 1.0,
+        task_c / loop_c - 1.0,
+        statistics.median(ratios_w),
+        statistics.median(ratios_c),
+    ]
+
+
+def penalty(repeat: int, blocks: int) -> None:
+    spec = load_campaign("euro_ncap_ccr")
+    runs = expand(spec)
+    for i in range(repeat):
+        for pin in (True, False) if i % 2 == 0 else (False, True):
+            w, c, mw, mc = task_penalty(spec, runs, blocks, pin)
+            print(
+                f"a run as its own queued task against the same run in a loop, same worker "
+                f"({'pinned' if pin else 'not pinned'}, {blocks} blocks of 4): wall {w:+.1%} "
+                f"(median of blocks {mw:+.1%}), CPU {c:+.1%} (median {mc:+.1%})"
+            )
 
 
 def idle(seconds: float) -> None:
     """CPU that an idle 1-worker LocalCluster uses, per process: Dask's defaults (the profiler
     off) against the engine's ``LOCAL_CLUSTER_CONFIG``."""
-    import psutil  # type: ignore[import-untyped]
+    import psutil
 
     from hil_sim.campaign.engine import LOCAL_CLUSTER_CONFIG
-
-    def cpu_s(p: psutil.Process) -> float:
-        t = p.cpu_times()
-        return float(t.user + t.system)
 
     base = {"distributed.worker.profile.enabled": False}
     for label, cfg in (("Dask defaults", base), ("the engine's", LOCAL_CLUSTER_CONFIG)):
@@ -274,11 +432,15 @@ def main() -> None:
     ap.add_argument("--mc", type=int, default=0, metavar="N")
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--idle", type=float, default=0.0, metavar="S")
+    ap.add_argument("--penalty", type=int, default=0, metavar="BLOCKS")
+    ap.add_argument("--blocks", type=int, default=20, help="--grid's task-penalty blocks")
     args = ap.parse_args()
     if args.idle:
         idle(args.idle)
-    if args.grid or not (args.mc or args.idle):
-        grid(args.repeat)
+    if args.penalty:
+        penalty(args.repeat, args.penalty)
+    if args.grid or not (args.mc or args.idle or args.penalty):
+        grid(args.repeat, args.blocks)
     if args.mc:
         monte_carlo(args.mc)
 

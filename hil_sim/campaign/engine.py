@@ -1,8 +1,9 @@
 """The engine: a campaign's runs on Dask distributed, one task per run.
 
-By default a ``LocalCluster`` of one single-threaded worker process per core, bound to
-127.0.0.1 with no dashboard; ``scheduler="ADDRESS"`` uses a cluster started elsewhere
-(``dask scheduler`` and ``dask worker``). Runs are independent tasks: a worker that dies
+By default a ``LocalCluster`` of one single-threaded worker process per core, each pinned to
+its core (:mod:`hil_sim.campaign.worker_setup`), bound to 127.0.0.1 with no dashboard;
+``scheduler="ADDRESS"`` uses a cluster started elsewhere (``dask scheduler`` and ``dask
+worker``). Runs are independent tasks: a worker that dies
 loses only the task it was running, which the scheduler gives to another worker; a task
 that still cannot finish (its workers died ``distributed.scheduler.allowed-failures``
 times) is recorded as an error row. Rows are stored as they arrive; Ctrl-C stops the
@@ -22,7 +23,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from aebd.codec import load_database
 from hil_sim.campaign.controller import ControllerLookupError, load_controller
 from hil_sim.campaign.runs import RunSpec
 from hil_sim.campaign.spec import CampaignError, CampaignSpec
@@ -82,29 +82,6 @@ def preflight(spec: CampaignSpec, runs: list[RunSpec]) -> None:
         finally:
             a.shutdown()
             b.shutdown()
-
-
-def warm(controller: str) -> str:
-    """On each worker before the first run: load the modules, the plugin, the DBC; then
-    ``gc.freeze()``: what is loaded now lives as long as the worker, and the collector stops
-    walking it, in every collection of the runs and in the interpreter's final one (a worker
-    with everything loaded took 0.15 s to exit, most of ``LocalCluster.close``; frozen: 0.02 s)."""
-    import gc
-
-    import hil_sim.campaign.worker as w
-
-    a, b = PairBus.pair("warm")
-    try:
-        load_controller(controller)(b, {})
-    finally:
-        a.shutdown()
-        b.shutdown()
-    load_database()
-    w.aebd_version()
-    digest = w.source_hash()
-    gc.collect()
-    gc.freeze()
-    return digest
 
 
 #: Dask configuration of the local cluster. A run is CPU-bound pure Python in a worker's task
@@ -213,8 +190,12 @@ def _run(
     if todo:
         from distributed import as_completed
 
+        from hil_sim.campaign.worker_setup import PLUGIN_NAME, WorkerSetup, local_cores
+
         client, cluster, n_workers = _client(scheduler, workers)
-        client.run(warm, spec.controller)  # imports and the DBC once per worker, up front
+        cores = local_cores(n_workers) if cluster is not None else ()
+        # Each worker, and any that restarts: pinned (local), then warmed, before its first run.
+        client.register_plugin(WorkerSetup(spec.controller, cores), name=PLUGIN_NAME)
         t0 = time.perf_counter()
         bar = _progress(len(runs), len(runs) - len(todo))
         futures: dict[Any, RunSpec] = {}
@@ -257,6 +238,8 @@ def _run(
             bar.close()
             try:
                 store.flush()
+                if cluster is None:  # a cluster that outlives the campaign: not ours to keep
+                    _unregister(client, PLUGIN_NAME)
                 client.close()
             finally:  # the local cluster's processes go, whatever came first
                 if cluster is not None:
@@ -274,6 +257,13 @@ def _run(
         results=results,
         last_row_s=max(t_last - t0, 0.0),
     )
+
+
+def _unregister(client: Any, name: str) -> None:
+    try:
+        client.unregister_worker_plugin(name)
+    except Exception as e:  # a scheduler gone: nothing left to clean
+        logging.getLogger(__name__).debug("unregister %s: %s", name, e)
 
 
 def _lost_row(run: RunSpec, spec: CampaignSpec, err: BaseException) -> dict[str, Any]:
