@@ -23,6 +23,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from distributed.core import Status
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from aebd.codec import load_database
@@ -84,9 +85,12 @@ class WorkerSetup(WorkerPlugin):
         warm(self.controller)
 
     def teardown(self, worker: Any) -> None:
-        """At the end of a campaign on a cluster that outlives it: what was frozen can be
-        collected again (a later campaign freezes its own)."""
-        gc.unfreeze()
+        """Removed from a worker that lives on (the end of a campaign on a cluster that
+        outlives it): what was frozen can be collected again, and a later campaign freezes its
+        own. A worker that is closing keeps the freeze: unfrozen, its exit took 0.17 s
+        (``LocalCluster.close``), frozen 0.04 s."""
+        if worker.status == Status.running:
+            gc.unfreeze()
 
 
 def local_cores(n_workers: int) -> tuple[int, ...]:

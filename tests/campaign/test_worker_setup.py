@@ -31,11 +31,31 @@ def test_local_cores_only_when_there_are_enough() -> None:
     assert local_cores(len(cpus) + 1) == ()
 
 
+def test_a_closing_worker_keeps_the_freeze_a_running_one_does_not() -> None:
+    """Unfrozen at its close, a worker's exit walks everything it loaded (0.17 s against
+    0.04 s of ``LocalCluster.close``); removed from a worker that lives on, the plugin
+    unfreezes."""
+    from types import SimpleNamespace
+
+    from distributed.core import Status
+
+    plugin = WorkerSetup("aebd")
+    gc.freeze()
+    try:
+        frozen = gc.get_freeze_count()
+        assert frozen > 0
+        plugin.teardown(SimpleNamespace(status=Status.closing))
+        assert gc.get_freeze_count() == frozen
+        plugin.teardown(SimpleNamespace(status=Status.running))
+        assert gc.get_freeze_count() == 0
+    finally:
+        gc.unfreeze()
+
+
 def _threads_cores() -> list[list[int]]:
     """The cores each thread of this process may run on."""
-    return [
-        sorted(os.sched_getaffinity(int(tid))) for tid in sorted(os.listdir(Path("/proc/self/task")))
-    ]
+    tids = sorted(os.listdir(Path("/proc/self/task")))
+    return [sorted(os.sched_getaffinity(int(tid))) for tid in tids]
 
 
 def _frozen() -> int:
