@@ -108,9 +108,37 @@ def flatten_report(rep: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def derived_metrics(run: RunSpec, rep: dict[str, Any]) -> dict[str, Any]:
-    """Protocol figures from the report: impact and initial relative speed, speed
-    reduction (km/h), the warning's lead on emergency (FULL) braking."""
+#: [R152] 5.2.1.2: emergency braking is a braking demand of at least 5.0 m/s².
+R152_EMERGENCY_DEMAND_MPS2 = 5.0
+
+
+def brake_demand(result: RunResult) -> tuple[float | None, float]:
+    """(the first tick whose brake request asks for at least 5.0 m/s², in any zone, or None;
+    the highest deceleration any request asked for). A request's deceleration is its pressure
+    through the vehicle's brake gain, 4 G P / (m r) (docs/algorithm.md; no drag, grade or
+    slip: what was asked, not what the car did)."""
+    veh = result.sim.scenario.plant.vehicle
+    per_mpa = veh.brake_torque_nm_per_mpa / (veh.mass_kg * veh.rolling_radius_m)
+    demand = np.asarray(result.sim.trace.pressure_cmd_mpa) * per_mpa
+    if not demand.size:
+        return None, 0.0
+    k = np.flatnonzero(demand >= R152_EMERGENCY_DEMAND_MPS2)
+    start = round(float(result.sim.trace.t_s[int(k[0])]), 4) if k.size else None
+    return start, round(float(demand.max()), 3)
+
+
+def _after(start: float | None, fcw: float | None) -> float | None:
+    return None if fcw is None or start is None else round(start - fcw, 4)
+
+
+def derived_metrics(
+    run: RunSpec, rep: dict[str, Any], emergency_s: float | None = None
+) -> dict[str, Any]:
+    """Protocol figures from the report: impact and initial relative speed, speed reduction
+    (km/h), and the warning's lead on emergency braking, R152's way (``warning_lead_s``: on
+    the first request of at least 5.0 m/s², ``emergency_s``; a run with none, on what
+    follows) and on FULL braking (``warning_lead_full_s``: FULL, or the first brake request
+    when FULL never comes)."""
     sc = run.scenario_doc
     ego = sc.get("ego", {})
     lead = sc.get("lead", {})
@@ -119,15 +147,16 @@ def derived_metrics(run: RunSpec, rep: dict[str, Any]) -> dict[str, Any]:
     initial = v_ego - v_lead
     impact = float(rep["impact_speed_mps"]) * KPH if rep["collision"] else 0.0
     fcw = rep.get("first_fcw_s")
-    brake_start = rep.get("first_full_s")
-    if brake_start is None:
-        brake_start = rep.get("first_brake_request_s")
-    lead_s = None if fcw is None or brake_start is None else round(brake_start - fcw, 4)
+    full_start = rep.get("first_full_s")
+    if full_start is None:
+        full_start = rep.get("first_brake_request_s")
+    start = emergency_s if emergency_s is not None else full_start
     return {
         "initial_rel_speed_kph": round(initial, 3),
         "impact_speed_kph": round(impact, 3),
         "speed_reduction_kph": round(initial - impact, 3) if rep["collision"] else initial,
-        "warning_lead_s": lead_s,
+        "warning_lead_s": _after(start, fcw),
+        "warning_lead_full_s": _after(full_start, fcw),
     }
 
 
@@ -246,7 +275,10 @@ def execute_run(
         row["error"] = rep["error"]
         row["traceback"] = None
         row.update(flatten_report(rep))
-        row.update(derived_metrics(run, rep))
+        emergency_s, peak_demand = brake_demand(result)
+        row["emergency_demand_start_s"] = emergency_s
+        row["peak_brake_demand_mps2"] = peak_demand
+        row.update(derived_metrics(run, rep, emergency_s))
         # Euro NCAP's Vimpact (CCRs, CCRb): the VUT's own speed at impact, not the closing speed.
         vut = result.sim.ego.speed_mps * KPH if rep["collision"] else 0.0
         row["impact_vut_speed_kph"] = round(vut, 3)
