@@ -54,7 +54,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from hil_sim.campaign.engine import Summary, run_campaign
+from hil_sim.campaign.engine import Summary, local_cluster, run_campaign
 from hil_sim.campaign.runs import RunSpec, expand
 from hil_sim.campaign.spec import CampaignSpec, load_campaign
 from hil_sim.campaign.worker import run_in_process
@@ -62,11 +62,7 @@ from hil_sim.campaign.worker import run_in_process
 
 def bare(runs: list[RunSpec], controller: str) -> float:
     """Seconds for the runs one after another in this process, nothing else."""
-    run_in_process(runs[0], controller)  # warm: imports, the DBC, the plugin
-    t0 = time.perf_counter()
-    for run in runs:
-        run_in_process(run, controller)
-    return time.perf_counter() - t0
+    return bare_timed(runs, controller)[0]
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -241,27 +237,9 @@ def monte_carlo(n: int) -> None:
     )
 
 
-def local_cluster(config: dict[str, Any]) -> tuple[Any, Any]:
-    """(client, cluster): a LocalCluster of one single-threaded worker, like the engine's."""
-    import logging
-
-    import dask
-    from distributed import Client, LocalCluster
-
-    with dask.config.set(config):
-        cluster = LocalCluster(  # type: ignore[no-untyped-call]
-            n_workers=1,
-            threads_per_worker=1,
-            host="127.0.0.1",
-            dashboard_address=None,
-            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-            silence_logs=logging.ERROR,
-        )
-    return Client(cluster), cluster  # type: ignore[no-untyped-call]
-
-
 def bare_timed(runs: list[RunSpec], controller: str) -> tuple[float, float]:
-    """(wall s, CPU s of this process) for the runs one after another, after a warm-up run."""
+    """(wall s, CPU s of this process) for the runs one after another, after a warm-up run
+    (imports, the DBC, the plugin)."""
     run_in_process(runs[0], controller)
     c0, t0 = time.process_time(), time.perf_counter()
     for run in runs:
@@ -285,11 +263,10 @@ def same_worker(spec: CampaignSpec, runs: list[RunSpec], many: list[RunSpec], re
     of two minutes differ."""
     import psutil  # type: ignore[import-untyped]
 
-    from hil_sim.campaign.engine import LOCAL_CLUSTER_CONFIG
     from hil_sim.campaign.worker_setup import PLUGIN_NAME, WorkerSetup, local_cores
 
     n = len(runs)
-    client, cluster = local_cluster(LOCAL_CLUSTER_CONFIG)
+    client, cluster = local_cluster(1)
     walls: list[tuple[float, float, float]] = []  # bare, N runs, kN runs
     cpus: list[tuple[float, float, float]] = []
     main_share: list[float] = []
@@ -355,10 +332,9 @@ def task_penalty(spec: CampaignSpec, runs: list[RunSpec], blocks: int, pin: bool
     same moment: ``blocks`` times, 4 runs as one task (a loop), then the same 4 runs as 4
     queued tasks, each run timed inside the worker. Returns the wall and CPU ratios (tasks /
     loop - 1) of all blocks together, and the medians of the blocks' ratios."""
-    from hil_sim.campaign.engine import LOCAL_CLUSTER_CONFIG
     from hil_sim.campaign.worker_setup import PLUGIN_NAME, WorkerSetup, local_cores
 
-    client, cluster = local_cluster(LOCAL_CLUSTER_CONFIG)
+    client, cluster = local_cluster(1)
     loop_w = loop_c = task_w = task_c = 0.0
     ratios_w: list[float] = []
     ratios_c: list[float] = []
@@ -410,7 +386,7 @@ def idle(seconds: float) -> None:
 
     base = {"distributed.worker.profile.enabled": False}
     for label, cfg in (("Dask defaults", base), ("the engine's", LOCAL_CLUSTER_CONFIG)):
-        client, cluster = local_cluster(cfg)
+        client, cluster = local_cluster(1, cfg)
         me = psutil.Process()
         worker = psutil.Process(next(iter(client.run(os.getpid).values())))
         time.sleep(2.0)

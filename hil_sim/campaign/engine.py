@@ -102,19 +102,16 @@ LOCAL_CLUSTER_CONFIG: dict[str, Any] = {
 }
 
 
-def _client(scheduler: str | None, workers: int | None) -> tuple[Any, Any, int]:
+def local_cluster(n_workers: int, config: dict[str, Any] | None = None) -> tuple[Any, Any]:
+    """(client, cluster): a ``LocalCluster`` of ``n_workers`` single-threaded worker processes
+    on 127.0.0.1 with no dashboard, under ``config`` (default :data:`LOCAL_CLUSTER_CONFIG`;
+    the benchmark also measures Dask's own defaults)."""
+    import dask
     from distributed import Client, LocalCluster
 
-    if scheduler:
-        client = Client(scheduler, timeout="20s")  # type: ignore[no-untyped-call]
-        n = len(client.scheduler_info().get("workers", {}))
-        return client, None, n
-    import dask
-
-    n = workers or os.cpu_count() or 1
-    with dask.config.set(LOCAL_CLUSTER_CONFIG):
+    with dask.config.set(LOCAL_CLUSTER_CONFIG if config is None else config):
         cluster = LocalCluster(  # type: ignore[no-untyped-call]
-            n_workers=n,
+            n_workers=n_workers,
             threads_per_worker=1,
             processes=True,
             host="127.0.0.1",
@@ -122,7 +119,19 @@ def _client(scheduler: str | None, workers: int | None) -> tuple[Any, Any, int]:
             scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
             silence_logs=logging.ERROR,
         )
-    return Client(cluster), cluster, n  # type: ignore[no-untyped-call]
+    return Client(cluster), cluster  # type: ignore[no-untyped-call]
+
+
+def _client(scheduler: str | None, workers: int | None) -> tuple[Any, Any, int]:
+    if scheduler:
+        from distributed import Client
+
+        client = Client(scheduler, timeout="20s")  # type: ignore[no-untyped-call]
+        n = len(client.scheduler_info().get("workers", {}))
+        return client, None, n
+    n = workers or os.cpu_count() or 1
+    client, cluster = local_cluster(n)
+    return client, cluster, n
 
 
 def _progress(total: int, initial: int) -> Any:
