@@ -22,8 +22,10 @@ runs: the copies under other run ids), (c) and (c4) the same on 2 workers. Print
   start is not in it, printed apart.
 * speed-up (b) / (c) on the grid, and (b4) / (c4): runs per minute over 4N runs, where the
   fixed costs weigh a quarter as much. Target >= 1.8.
-* fixed costs, once per campaign: the cluster's start; the first row's delay beyond one bare
-  run (the tasks submitted, the first one sent, a fresh worker's first run); the end.
+* fixed costs, once per campaign: the cluster's start (the median, and the first in the
+  process); the first row's delay beyond the same cell's later copies in the same worker,
+  (b4)'s, at the same moment (the tasks submitted, the first one sent, a fresh worker's first
+  run, the row sent back); the end.
 * overhead per run against (a): steady state (the interval between rows of (b4) / bare run -
   1), slope (((b4) - (b)) / 3N / bare run - 1, the fixed costs cancel), and the whole campaign
   (b) / (a) - 1, fixed costs included. Target <= 5 %.
@@ -60,15 +62,18 @@ from hil_sim.campaign.spec import CampaignSpec, load_campaign
 from hil_sim.campaign.worker import run_in_process
 
 
-def bare(runs: list[RunSpec], controller: str) -> float:
-    """Seconds for the runs one after another in this process, nothing else."""
-    return bare_timed(runs, controller)[0]
+def bare(runs: list[RunSpec], controller: str) -> dict[str, float]:
+    """Seconds of each run, one after another in this process, nothing else, by run id."""
+    run_in_process(runs[0], controller)  # warm-up: imports, the DBC, the plugin
+    return {run.run_id: timed_run(run, controller)[0] for run in runs}
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
 class Measured:
     summary: Summary
     first_row_s: float  # from the first submission to the first row stored
+    first_run_id: str  # that row's run
+    sim_by_id: dict[str, float]  # each row's own run time in the worker (sim_wall_s)
     steady_s: float  # mean interval between consecutive rows
     steady_sim_s: float  # mean of the rows' own bare run times (sim_wall_s), the first excepted
     sim_total_s: float  # sum of every row's sim_wall_s
@@ -80,10 +85,12 @@ def campaign(
     """One campaign in a fresh directory, with the time each row was stored."""
     at: list[float] = []
     sims: list[float] = []
+    ids: list[str] = []
 
     def on_row(row: dict[str, Any]) -> None:
         at.append(time.perf_counter())
         sims.append(float(row.get("sim_wall_s") or 0.0))
+        ids.append(str(row["run_id"]))
 
     with tempfile.TemporaryDirectory(prefix="bench-campaign-") as tmp:
         text = Path(spec.source).read_text(encoding="utf-8")
@@ -94,6 +101,8 @@ def campaign(
     return Measured(
         summary=s,
         first_row_s=at[0] - t_submit,
+        first_run_id=ids[0],
+        sim_by_id=dict(zip(ids, sims, strict=True)),
         steady_s=(at[-1] - at[0]) / max(n - 1, 1),
         steady_sim_s=statistics.fmean(sims[1:]) if n > 1 else 0.0,
         sim_total_s=sum(sims),
@@ -129,14 +138,14 @@ def grid(repeat: int, blocks: int) -> None:
     runs = expand(spec)
     n = len(runs)
     many = copies(runs, 4)
-    bares: list[float] = []
+    bare_runs: list[dict[str, float]] = []
     ones: list[Measured] = []
     ones_many: list[Measured] = []
     twos: list[Measured] = []
     twos_many: list[Measured] = []
     for i in range(repeat):  # in turn, so that each sees the machine of the same minutes
         steps: list[Callable[[], None]] = [
-            lambda: bares.append(bare(runs, spec.controller)),
+            lambda: bare_runs.append(bare(runs, spec.controller)),
             lambda: ones.append(campaign(spec, runs, 1)),
             lambda: ones_many.append(campaign(spec, many, 1)),
             lambda: twos.append(campaign(spec, runs, 2)),
@@ -144,6 +153,7 @@ def grid(repeat: int, blocks: int) -> None:
         ]
         for step in steps[i % 5 :] + steps[: i % 5]:  # a drift does not favour one of them
             step()
+    bares = [sum(b.values()) for b in bare_runs]
     per_run = min(bares) / n
     print(f"Euro NCAP CCR grid: {n} runs, {os.cpu_count()} cores, {repeat} repetitions")
     print(
@@ -176,13 +186,26 @@ def grid(repeat: int, blocks: int) -> None:
         f"  speed-up 2 workers / 1 worker, runs per minute over the grid 4 times ({4 * n} runs): "
         f"{spread(ratios(ones_many, twos_many), '{:.2f} x')}  (target >= 1.8)"
     )
-    first = statistics.median(m.first_row_s for m in ones) - per_run
+    # The first row of the 4N-run campaign against the same cell's later copies in the same
+    # worker (their sim_wall_s), at the same moment: the dispatch, a fresh worker's first run
+    # and the row's way back. (Against the mean bare run it was biased: the cells' run times
+    # differ by some 10 %, and the first is not an average one.)
+    first = statistics.median(
+        m.first_row_s - statistics.median(m.sim_by_id[f"{m.first_run_id}-{c}"] for c in (2, 3, 4))
+        for m in ones_many
+    )
+    first_bare = statistics.median(
+        m.first_row_s - b[m.first_run_id] for m, b in zip(ones, bare_runs, strict=True)
+    )
     end = statistics.median(m.summary.wall_s - m.summary.last_row_s for m in ones)
     start = statistics.median(m.summary.startup_s for m in ones)
+    start_first = ones[0].summary.startup_s  # repetition 0 runs the bare sequence, then this
     print(
-        f"  fixed costs per campaign (1 worker, medians): cluster start {start:.2f} s (not in "
-        f"the wall time); first row beyond a bare run {first * 1e3:+.0f} ms; end (store "
-        f"flushed, client and cluster closed, Parquet written) {end * 1e3:.0f} ms"
+        f"  fixed costs per campaign (1 worker, medians): cluster start {start:.2f} s (the "
+        f"first in this process {start_first:.2f} s; not in the wall time); first row beyond "
+        f"the same cell's later runs in that worker {first * 1e3:+.0f} ms (beyond its bare "
+        f"run, another moment: {first_bare * 1e3:+.0f} ms); end (store flushed, client and "
+        f"cluster closed, Parquet written) {end * 1e3:.0f} ms"
     )
     bare_of = [b / n for b in bares]
     steady = [m.steady_s / b - 1.0 for m, b in zip(ones_many, bare_of, strict=True)]

@@ -19,6 +19,7 @@ import sys
 import time
 import traceback
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -194,6 +195,7 @@ def _run(
     preflight(spec, todo)
     errors = failed = ran = 0
     n_workers = 0
+    results: Path | None = None
     t_start = time.perf_counter()
     t0 = t_last = t_start
     if todo:
@@ -245,15 +247,9 @@ def _run(
             raise
         finally:
             bar.close()
-            try:
-                store.flush()
-                if cluster is None:  # a cluster that outlives the campaign: not ours to keep
-                    _unregister(client, PLUGIN_NAME)
-                client.close()
-            finally:  # the local cluster's processes go, whatever came first
-                if cluster is not None:
-                    cluster.close()
-    results = store.consolidate()
+            results = _finish(store, client, cluster, PLUGIN_NAME, consolidate=ran == len(todo))
+    if results is None:  # nothing to run (resume of a complete campaign)
+        results = store.consolidate()
     return Summary(
         total=len(runs),
         ran=ran,
@@ -266,6 +262,32 @@ def _run(
         results=results,
         last_row_s=max(t_last - t0, 0.0),
     )
+
+
+def _finish(
+    store: ResultStore, client: Any, cluster: Any, plugin: str, consolidate: bool
+) -> Path | None:
+    """The rows written (and, when every run is in, ``results.parquet``) while the client
+    and the cluster close in a thread: closing is mostly waiting for the workers' processes to
+    leave. Returns the results file, or None when not consolidated. Ctrl-C meanwhile still
+    waits for the close (a second Ctrl-C stops the wait)."""
+    with ThreadPoolExecutor(1, thread_name_prefix="campaign-close") as pool:
+        closed = pool.submit(_close, client, cluster, plugin)
+        try:
+            store.flush()
+            return store.consolidate() if consolidate else None
+        finally:
+            closed.result()
+
+
+def _close(client: Any, cluster: Any, plugin: str) -> None:
+    try:
+        if cluster is None:  # a cluster that outlives the campaign: not ours to keep
+            _unregister(client, plugin)
+        client.close()
+    finally:  # the local cluster's processes go, whatever came first
+        if cluster is not None:
+            cluster.close()
 
 
 def _unregister(client: Any, name: str) -> None:
