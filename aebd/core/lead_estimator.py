@@ -34,6 +34,9 @@ as a known input. Per control cycle (:func:`estimate_lead`):
 TTC* gets the ego's acceleration as measured, or through a first-order low-pass
 (``ego_accel_filter_s``, for a car's accelerometer; the odometry integrates it unfiltered).
 
+With no lead (:func:`track_ego`) steps 1 and the low-pass go on and the lead's filter is
+dropped: a lead that appears is dated and compensated with the ego's motion already known.
+
 Why the lead's own acceleration and not the relative one: the ego's acceleration is
 measured every cycle with little noise and changes far faster than any lead's (FULL is a
 12 MPa step: about 8 m/s^2 in 0.1 s); a filter of the relative acceleration would have to be
@@ -219,6 +222,26 @@ def _ego_accel(tau_s: float, est: LeadEstimate, now_s: float, a_mps2: float) -> 
     if not dt > 0.0:
         return a_prev
     return a_prev + dt / (tau_s + dt) * (a_mps2 - a_prev)
+
+
+def track_ego(
+    p: LeadEstimatorParams,
+    est: LeadEstimate,
+    now_s: float,
+    ego_speed_mps: float,
+    ego_accel_mps2: float,
+) -> LeadEstimate:
+    """One cycle with no lead: the ego's odometry and its accelerometer's low-pass go on, the
+    lead's filter is dropped (the next lead starts it afresh). So a lead that appears finds
+    the ego's motion over the latency already known (its first sample is dated
+    ``latency_s`` back: without the history the ego's change of speed since then was taken
+    as zero, ``a * latency_s`` of relative speed) and the low-pass settled, instead of both
+    starting from this cycle's raw sample. Inputs must be finite."""
+    a_ego = _ego_accel(p.ego_accel_filter_s, est, now_s, ego_accel_mps2)
+    hist = _push_ego(
+        est.ego_hist, now_s, ego_speed_mps, ego_accel_mps2, p.latency_s + EGO_HISTORY_MARGIN_S
+    )
+    return LeadEstimate(None, _NAN, 0.0, 0.0, hist, 0, est.fp, est.fp_of, a_ego)
 
 
 def estimate_lead(

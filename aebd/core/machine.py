@@ -13,7 +13,7 @@ from typing import Final
 
 from aebd.core.checks import fault_reason
 from aebd.core.lead import EMPTY_HISTORY, LeadExtrapolation, LeadHistory, add_sample, fit_lead
-from aebd.core.lead_estimator import NO_ESTIMATE, LeadEstimate, estimate_lead
+from aebd.core.lead_estimator import NO_ESTIMATE, LeadEstimate, estimate_lead, track_ego
 from aebd.core.params import ControllerParams
 from aebd.core.profiles import Cubic, extrapolate, release_profile
 from aebd.core.recovery import RecoveryPlan, command_mpa, plan_recovery
@@ -387,6 +387,11 @@ def _step(
         if filtered and inputs.lead_valid:
             estimate, inputs = _estimated_inputs(params, st.estimate, inputs, now_s, k)
             lead_inputs = inputs
+        elif filtered:  # no lead: the ego's odometry and accelerometer low-pass go on
+            i = inputs
+            estimate = track_ego(
+                params.estimator, st.estimate, now_s, i.ego_speed_mps, i.ego_accel_mps2
+            )
         ttc_s = _ttc_now(params, inputs)
         # TTC* and lead-acceleration samples, one per new radar sample.
         if filtered:

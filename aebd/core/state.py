@@ -28,7 +28,7 @@ class ControllerState:
       a braking interrupted by INHIBITED/FAULT), else None.
     - ``fcw``/``fcw_since_s``: the warning and the time it was raised.
     - ``estimate``: the lead-state estimator's memory (``NO_ESTIMATE`` while it is bypassed
-      or there is no lead).
+      or in a fault; with no lead, only the ego's odometry and accelerometer low-pass).
     - ``command_1_mpa``, ``command_2_mpa``: the pressure command of the last and the
       last-but-one cycle (a filtered-path plan starts from their extrapolation).
     - ``drive_torque_1_nm``, ``drive_torque_rate_nmps``: the drive torque of the last cycle
