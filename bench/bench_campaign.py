@@ -62,10 +62,13 @@ from hil_sim.campaign.spec import CampaignSpec, load_campaign
 from hil_sim.campaign.worker import run_in_process
 
 
-def bare(runs: list[RunSpec], controller: str) -> dict[str, float]:
-    """Seconds of each run, one after another in this process, nothing else, by run id."""
-    run_in_process(runs[0], controller)  # warm-up: imports, the DBC, the plugin
-    return {run.run_id: timed_run(run, controller)[0] for run in runs}
+def bare(runs: list[RunSpec], controller: str) -> tuple[dict[str, float], float]:
+    """The runs one after another in this process, nothing else, after a warm-up run
+    (imports, the DBC, the plugin): (each run's wall s by run id, CPU s of this process)."""
+    run_in_process(runs[0], controller)
+    c0 = time.process_time()
+    each = {run.run_id: timed_run(run, controller)[0] for run in runs}
+    return each, time.process_time() - c0
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -76,7 +79,6 @@ class Measured:
     sim_by_id: dict[str, float]  # each row's own run time in the worker (sim_wall_s)
     steady_s: float  # mean interval between consecutive rows
     steady_sim_s: float  # mean of the rows' own bare run times (sim_wall_s), the first excepted
-    sim_total_s: float  # sum of every row's sim_wall_s
 
 
 def campaign(
@@ -105,12 +107,7 @@ def campaign(
         sim_by_id=dict(zip(ids, sims, strict=True)),
         steady_s=(at[-1] - at[0]) / max(n - 1, 1),
         steady_sim_s=statistics.fmean(sims[1:]) if n > 1 else 0.0,
-        sim_total_s=sum(sims),
     )
-
-
-def _ms(seconds: float, per_run: float) -> str:
-    return f"{seconds * 1e3:+.1f} ms = {100.0 * seconds / per_run:+.1f} %"
 
 
 def spread(values: list[float], fmt: str = "{:+.1%}") -> str:
@@ -145,7 +142,7 @@ def grid(repeat: int, blocks: int) -> None:
     twos_many: list[Measured] = []
     for i in range(repeat):  # in turn, so that each sees the machine of the same minutes
         steps: list[Callable[[], None]] = [
-            lambda: bare_runs.append(bare(runs, spec.controller)),
+            lambda: bare_runs.append(bare(runs, spec.controller)[0]),
             lambda: ones.append(campaign(spec, runs, 1)),
             lambda: ones_many.append(campaign(spec, many, 1)),
             lambda: twos.append(campaign(spec, runs, 2)),
@@ -260,16 +257,6 @@ def monte_carlo(n: int) -> None:
     )
 
 
-def bare_timed(runs: list[RunSpec], controller: str) -> tuple[float, float]:
-    """(wall s, CPU s of this process) for the runs one after another, after a warm-up run
-    (imports, the DBC, the plugin)."""
-    run_in_process(runs[0], controller)
-    c0, t0 = time.process_time(), time.perf_counter()
-    for run in runs:
-        run_in_process(run, controller)
-    return time.perf_counter() - t0, time.process_time() - c0
-
-
 def cpu_s(p: Any) -> float:
     t = p.cpu_times()
     return float(t.user + t.system)
@@ -304,7 +291,8 @@ def same_worker(spec: CampaignSpec, runs: list[RunSpec], many: list[RunSpec], re
 
         for _ in range(repeat):
             m0 = cpu_s(me)
-            wall_b, cpu_b = client.submit(bare_timed, runs, spec.controller, pure=False).result()
+            each, cpu_b = client.submit(bare, runs, spec.controller, pure=False).result()
+            wall_b = sum(each.values())
             cpu_b += cpu_s(me) - m0  # this process idles meanwhile: counted on both sides
             c0 = both()
             m1 = campaign(spec, runs, None, address)

@@ -224,6 +224,15 @@ def _ego_accel(tau_s: float, est: LeadEstimate, now_s: float, a_mps2: float) -> 
     return a_prev + dt / (tau_s + dt) * (a_mps2 - a_prev)
 
 
+def _ego_cycle(
+    p: LeadEstimatorParams, est: LeadEstimate, now_s: float, v_mps: float, a_mps2: float
+) -> tuple[float, tuple[float, ...]]:
+    """Every cycle's ego part, with a lead or not: (the low-passed acceleration for TTC*, the
+    odometry with this cycle appended)."""
+    a_ego = _ego_accel(p.ego_accel_filter_s, est, now_s, a_mps2)
+    return a_ego, _push_ego(est.ego_hist, now_s, v_mps, a_mps2, p.latency_s + EGO_HISTORY_MARGIN_S)
+
+
 def track_ego(
     p: LeadEstimatorParams,
     est: LeadEstimate,
@@ -237,10 +246,7 @@ def track_ego(
     ``latency_s`` back: without the history the ego's change of speed since then was taken
     as zero, ``a * latency_s`` of relative speed) and the low-pass settled, instead of both
     starting from this cycle's raw sample. Inputs must be finite."""
-    a_ego = _ego_accel(p.ego_accel_filter_s, est, now_s, ego_accel_mps2)
-    hist = _push_ego(
-        est.ego_hist, now_s, ego_speed_mps, ego_accel_mps2, p.latency_s + EGO_HISTORY_MARGIN_S
-    )
+    a_ego, hist = _ego_cycle(p, est, now_s, ego_speed_mps, ego_accel_mps2)
     return LeadEstimate(None, _NAN, 0.0, 0.0, hist, 0, est.fp, est.fp_of, a_ego)
 
 
@@ -261,10 +267,7 @@ def estimate_lead(
     fp = est.fp
     if fp is None or est.fp_of is not p:
         fp = filter_params(p)
-    a_ego = _ego_accel(p.ego_accel_filter_s, est, now_s, ego_accel_mps2)
-    hist = _push_ego(
-        est.ego_hist, now_s, ego_speed_mps, ego_accel_mps2, p.latency_s + EGO_HISTORY_MARGIN_S
-    )
+    a_ego, hist = _ego_cycle(p, est, now_s, ego_speed_mps, ego_accel_mps2)
     filt = est.filt
     x_f = est.ego_x_at_filt_m
     v_f = est.ego_v_at_filt_mps

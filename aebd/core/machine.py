@@ -388,9 +388,8 @@ def _step(
             estimate, inputs = _estimated_inputs(params, st.estimate, inputs, now_s, k)
             lead_inputs = inputs
         elif filtered:  # no lead: the ego's odometry and accelerometer low-pass go on
-            i = inputs
             estimate = track_ego(
-                params.estimator, st.estimate, now_s, i.ego_speed_mps, i.ego_accel_mps2
+                params.estimator, st.estimate, now_s, inputs.ego_speed_mps, inputs.ego_accel_mps2
             )
         ttc_s = _ttc_now(params, inputs)
         # TTC* and lead-acceleration samples, one per new radar sample.
