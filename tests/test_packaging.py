@@ -102,3 +102,17 @@ def test_hil_sim_with_its_extra_runs() -> None:
     res = _without([], _HIL_SIM, "list")
     assert res.returncode == 0, res.stderr
     assert "paper_full" in res.stdout
+
+
+def test_the_fresh_clone_check_runs_the_readme_commands_and_ci_the_second() -> None:
+    """tools/fresh_clone.sh runs what the README promises: its first sh block, two commands
+    (the main job, then the tests); .ci/run runs the second."""
+    listed = subprocess.run(
+        ["bash", str(ROOT / "tools" / "fresh_clone.sh"), "--list"],
+        capture_output=True, text=True, check=True, stdin=subprocess.DEVNULL,
+    ).stdout.splitlines()  # fmt: skip
+    assert listed == ["bash tools/main-job.sh", "bash tools/test.sh"], listed
+    ci = (ROOT / ".ci" / "run").read_text()
+    assert f"exec {listed[1]}" in ci, ci
+    for cmd in listed:
+        assert (ROOT / cmd.split()[1]).is_file(), cmd

@@ -4,7 +4,8 @@
 #   - .venv: the project installed as a compiled wheel, with its [sim,test] extras (what
 #     `pip install .` builds: build_backend/aebd_build.py compiles the hot modules with
 #     mypyc wherever a C compiler and the Python headers are found, docs/performance.md);
-#   - .venv-pure: the same as a pure-Python wheel (`-C pure=true`), for the pure test pass.
+#   - .venv-pure: the same as a pure-Python wheel (`-C pure=true`), for the pure test pass;
+#   - each venv keeps the wheel it installed in VENV/wheel/ (the systemd bench installs it).
 # Neither install is editable: the tests run what a wheel installs, not the checkout.
 # Safe to run again: a venv's wheel is rebuilt only when a source changed (the stamp in
 # the venv holds a hash of everything that goes into the wheel).
@@ -71,7 +72,7 @@ import sys, sysconfig, pathlib
 pathlib.Path(sysconfig.get_path("purelib"), "aebd-checkout-tools.pth").write_text(sys.argv[1] + "\n")
 PY
     [ -f "$stamp" ] && have=$(cat "$stamp")
-    if [ "$have" = "$want" ]; then
+    if [ "$have" = "$want" ] && compgen -G "$venv/wheel/aebd-*.whl" >/dev/null; then
         return 0
     fi
     local dist log wheel
@@ -88,6 +89,11 @@ PY
     wheel=$(ls "$dist"/aebd-*.whl)
     "$venv/bin/python" -m pip uninstall -q -y aebd 2>/dev/null || true
     "$venv/bin/python" -m pip install -q "${wheel}[sim,test,campaign]"
+    # The wheel is kept beside the venv: the systemd bench installs this very wheel into an
+    # environment of its own, as an integrator would (tests/systemd, docs/daemon.md).
+    rm -rf "$venv/wheel"
+    mkdir -p "$venv/wheel"
+    mv "$wheel" "$venv/wheel/"
     rm -rf "$dist"
     echo "$want" >"$stamp"
 }

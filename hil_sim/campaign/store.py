@@ -119,7 +119,9 @@ class ResultStore:
             if npz is not None:
                 (self.runs_dir / f"{row['run_id']}.npz").write_bytes(npz)
         self._buf.append(row)
-        due = time.monotonic() - self._last_flush >= self._flush_every_s
+        # The first row goes to disk at once (a campaign interrupted after it keeps it; the
+        # tests interrupt at that point), then every flush_every_s or flush_rows rows.
+        due = self._n_parts == 0 or time.monotonic() - self._last_flush >= self._flush_every_s
         if due or len(self._buf) >= self._flush_rows:
             self.flush()
 

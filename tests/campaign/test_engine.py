@@ -3,6 +3,7 @@ killed mid-campaign, Ctrl-C and --resume, error rows. Campaigns are a few short 
 
 from __future__ import annotations
 
+import shutil
 import signal
 import subprocess
 import time
@@ -17,6 +18,7 @@ from hil_sim.campaign.runs import expand
 from hil_sim.campaign.spec import load_campaign
 from hil_sim.campaign.store import read_rows_table
 from hil_sim.campaign.worker import VOLATILE
+from tests.campaign import gated
 from tests.campaign.cluster import Cluster
 from tests.campaign.conftest import (
     ROOT,
@@ -92,27 +94,45 @@ def test_the_command_line_on_a_separate_scheduler(tmp_path: Path) -> None:
     assert (tmp_path / "out" / "report.html").is_file()
 
 
-def test_interrupt_then_resume_completes_without_rerunning(tmp_path: Path) -> None:
-    # 50 runs: enough that Ctrl-C comes while runs are in flight (a compiled run of this
-    # grid takes about 0.1 s); a Ctrl-C while the cluster closes is handled too (exit 130)
-    body = TINY.replace("samples = 2", "samples = 25")
+def test_interrupt_then_resume_completes_without_rerunning(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Ctrl-C at a defined point, whatever the machine's speed: the gated controller lets the
+    # first run finish (its row is stored at once) and holds the other 49 at their first
+    # tick until the gate opens, which is after the interrupt.
+    gate = tmp_path / "gate"
+    gate.mkdir()
+    # The plugin on a path of its own: the checkout must not go on the campaign's sys.path
+    # (it would shadow the installed aebd and hil_sim).
+    plugins = tmp_path / "plugins"
+    plugins.mkdir()
+    shutil.copy(gated.__file__, plugins / "aebd_test_gated.py")
+    monkeypatch.setenv("PYTHONPATH", str(plugins))
+    body = TINY.replace("samples = 2", "samples = 25").replace(
+        "seed = 11", 'seed = 11\ncontroller = "aebd_test_gated:attach"'
+    )
     path = write_campaign(tmp_path, body)
     out = tmp_path / "out"
     cmd = campaign_run_cmd(path, out, "--workers", "1", "--no-report")
+    monkeypatch.setenv(gated.ENV, str(gate))  # for every campaign process and its workers
     proc = subprocess.Popen(
         cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
-    end = time.monotonic() + 240.0
+    hang = time.monotonic() + 600.0  # a guard against a hang, not a speed limit
     while not list((out / "parts").glob("part-*.parquet")):
-        assert proc.poll() is None, proc.communicate()
-        assert time.monotonic() < end, "no run finished"
-        time.sleep(0.2)
+        if proc.poll() is not None:
+            raise AssertionError(f"ended before the first row: {proc.communicate()}")
+        if time.monotonic() > hang:
+            proc.kill()
+            raise AssertionError(f"no row in 600 s: {proc.communicate()}")
+        time.sleep(0.1)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     assert "--resume" in err
     first = {r["run_id"]: r for r in read_rows_table(out).to_pylist()}
-    assert 1 <= len(first) < 50
+    assert len(first) == 1, first
+    (gate / "open").touch()
     again = run_campaign_cli(path, out, "--workers", "1", "--no-report")
     assert again.returncode == 2 and "already holds campaign results" in again.stderr
     resumed = run_campaign_cli(path, out, "--workers", "1", "--no-report", "--resume")

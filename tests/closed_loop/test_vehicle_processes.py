@@ -38,7 +38,7 @@ def test_closed_loop_spawns_aebd_on_the_car_profile(car: str, tmp_path: Path) ->
         str(tmp_path),
         "--no-plot",
         "--startup-timeout",
-        "60",
+        "180",
     )
     assert sim.returncode == 0, sim.stdout + sim.stderr
     assert "udp_multicast" in sim.stdout or "socketcan" in sim.stdout
@@ -101,7 +101,7 @@ def test_hil_sim_run_against_aebd_run_with_the_same_channel_map(tmp_path: Path) 
             "--report",
             str(report),
             "--startup-timeout",
-            "60",
+            "180",
         )
     finally:
         daemon.send_signal(signal.SIGTERM)
@@ -129,7 +129,7 @@ def test_real_time_on_the_kona_profile(tmp_path: Path) -> None:
         str(tmp_path),
         "--no-plot",
         "--startup-timeout",
-        "60",
+        "180",
     )
     rep = json.loads((tmp_path / f"paper_full-{KONA}.json").read_text())
     assert rep["error"] is None, sim.stdout + sim.stderr

@@ -50,7 +50,7 @@ class Sim:
             can.Message(arbitration_id=f.arbitration_id, data=f.data, is_extended_id=False)
         )
 
-    def tick(self, k: int, timeout_s: float = 0.5, tries: int = 4) -> list[Message]:
+    def tick(self, k: int, timeout_s: float = 0.5, tries: int = 20) -> list[Message]:
         if self.inputs:
             self.send(RadarLead(False, 0.0, 0.0, 0.0))
             self.send(WheelSpeeds(*(20.0 / R,) * 4))
@@ -75,8 +75,9 @@ class Sim:
         raise AssertionError(f"no answer to tick {k}")
 
     def wait_ready(self, proc: subprocess.Popen[str]) -> None:
-        """Tick 0 until the daemon answers (it needs a moment to import and open the bus)."""
-        deadline = time.monotonic() + 30.0
+        """Tick 0 until the daemon answers (it needs a moment to import and open the bus;
+        the limit is a guard against a hang, not a speed limit)."""
+        deadline = time.monotonic() + 180.0
         while time.monotonic() < deadline:
             assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
             try:
@@ -183,9 +184,11 @@ def test_monotonic_daemon_paces_notifies_reloads_and_stops(tmp_path: Path) -> No
     env = dict(os.environ)
     env.pop("WATCHDOG_PID", None)
     env.update(NOTIFY_SOCKET=str(notify_path), WATCHDOG_USEC="200000", JOURNAL_STREAM="8:1")
+    err_path = tmp_path / "aebd.err"
+    err_file = err_path.open("w")
     proc = subprocess.Popen(
         aebd_run_argv(group, port, "--config", str(config)),
-        stderr=subprocess.PIPE,
+        stderr=err_file,
         stdout=subprocess.DEVNULL,
         text=True,
         env=env,
@@ -193,7 +196,7 @@ def test_monotonic_daemon_paces_notifies_reloads_and_stops(tmp_path: Path) -> No
     sim = Sim(group, port)
     try:
         cmds: list[tuple[float, Message]] = []
-        deadline = time.monotonic() + 30.0
+        deadline = time.monotonic() + 180.0  # a guard against a hang, not a speed limit
         while len(cmds) < 200 and time.monotonic() < deadline:
             assert proc.poll() is None
             m = sim.bus.recv(0.1)
@@ -216,7 +219,11 @@ def test_monotonic_daemon_paces_notifies_reloads_and_stops(tmp_path: Path) -> No
         # a bad configuration on SIGHUP is logged and the old one kept
         config.write_text("[runtime]\nlog_level = 3\n")
         proc.send_signal(signal.SIGHUP)
-        drain(sim.bus, 0.3)  # keep reading: a full socket buffer would drop the last frames
+        # SIGTERM only once the reload has been handled, however slow the machine (keep
+        # reading meanwhile: a full socket buffer would drop the last frames)
+        hang = time.monotonic() + 60.0
+        while "reload rejected" not in err_path.read_text() and time.monotonic() < hang:
+            drain(sim.bus, 0.05)
         assert proc.poll() is None
         proc.send_signal(signal.SIGTERM)
         t0 = time.monotonic()
@@ -226,7 +233,7 @@ def test_monotonic_daemon_paces_notifies_reloads_and_stops(tmp_path: Path) -> No
         stop_s = time.monotonic() - t0
         last_cmd = drain(sim.bus, 0.3) or last_cmd
         rc = proc.wait(timeout=10)
-        err = proc.stderr.read() if proc.stderr else ""
+        err = err_path.read_text()
         assert rc == 0, err
         assert "reload rejected" in err and "runtime.log_level = 3" in err
         assert "Traceback" not in err
@@ -244,9 +251,10 @@ def test_monotonic_daemon_paces_notifies_reloads_and_stops(tmp_path: Path) -> No
                 break
         assert datagrams[0].startswith(b"READY=1")
         assert datagrams[-1].startswith(b"STOPPING=1")
-        # watchdog pings at half of WATCHDOG_USEC while deadlines are met (a loaded CI
-        # machine may withhold some, but not all of them over about a second)
-        assert b"WATCHDOG=1" in datagrams
+        # watchdog pings at half of WATCHDOG_USEC while deadlines are met; withheld (by
+        # design) only while more than 5 % of them are missed, which the status counts show
+        missed = skipped / max(1, len(commands) + skipped)
+        assert b"WATCHDOG=1" in datagrams or missed > 0.05, (missed, datagrams)
         assert last_cmd == AebBrakeCmd(0.0, False, 0)
     finally:
         if proc.poll() is None:
@@ -254,3 +262,4 @@ def test_monotonic_daemon_paces_notifies_reloads_and_stops(tmp_path: Path) -> No
             proc.wait()
         sim.close()
         notify.close()
+        err_file.close()

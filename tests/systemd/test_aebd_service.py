@@ -21,15 +21,18 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
 import time
 from collections.abc import Iterator
+from importlib import metadata
 from pathlib import Path
 
 import can
 import pytest
+from packaging.requirements import Requirement
 
 from aebd.codec import AebBrakeCmd, AebStatus, decode, load_database
 
@@ -37,8 +40,10 @@ ROOT = Path(__file__).resolve().parents[2]
 DB = load_database()
 CHANNEL = "vcan0"
 UNIT = "aebd.service"
-#: Start-up of the daemon (Python) under emulation takes tens of seconds.
-START_TIMEOUT_S = 400.0
+#: Start-up of the daemon (Python) under emulation takes tens of seconds (40-80 s cold): the
+#: limit for a start that goes on making progress. A start that fails or restarts is
+#: reported at once, whatever this says.
+START_TIMEOUT_S = 240.0
 IN_GUEST = Path("/run/vcan-bench").is_dir()
 ALLOWED = IN_GUEST or os.environ.get("AEBD_SYSTEMD_HOST_TEST") == "1"
 
@@ -61,8 +66,10 @@ def _why_not() -> str | None:
 pytestmark = pytest.mark.skipif(_why_not() is not None, reason=_why_not() or "")
 
 
-def sh(*cmd: str, check: bool = True, timeout: float = 120.0) -> str:
-    res = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, check=False)
+def sh(
+    *cmd: str, check: bool = True, timeout: float = 120.0, env: dict[str, str] | None = None
+) -> str:
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, check=False, env=env)
     if check and res.returncode != 0:
         raise AssertionError(f"{' '.join(cmd)}: exit {res.returncode}: {res.stdout}{res.stderr}")
     return res.stdout
@@ -77,47 +84,100 @@ def figure(text: str) -> None:
     print(f"\nSYSTEMD FIGURE: {text}", flush=True)
 
 
-def _python_outside_home() -> Path:
-    """The interpreter the checkout's venv uses, at a path ProtectHome does not hide.
+#: Where the test installs aebd, as an integrator would: outside every path the unit hides
+#: (ProtectHome: /home, /root, /run/user; PrivateTmp: /tmp, /var/tmp), so where the
+#: checkout lives cannot matter.
+PREFIX = Path("/opt/aebd")
+HIDDEN = (Path("/root"), Path("/home"), Path("/run/user"), Path("/tmp"), Path("/var/tmp"))
 
-    pyenv keeps it under /root, which ``ProtectHome=yes`` makes inaccessible to the
-    service: bind-mount it to /opt, make libpython findable by the loader there (its
-    RUNPATH points into /root), and build a venv on it that adds this checkout's
-    site-packages (the editable aebd, python-can, cantools, ...)."""
+
+def _hidden(path: Path) -> bool:
+    return any(path.is_relative_to(h) for h in HIDDEN)
+
+
+def _base_python() -> tuple[Path, Path | None]:
+    """The base interpreter at a path the unit's sandbox does not hide, and the directory
+    of its libpython where the loader must be told (else None).
+
+    pyenv keeps it under /root (a checkout's own build may sit under /tmp or /home): there it
+    is bind-mounted read-only to /opt/aebd-python. Its RUNPATH still points to the hidden
+    path, so the unit gets LD_LIBRARY_PATH to the bind mount from a drop-in (rebuilding the
+    loader's cache with ldconfig instead takes minutes under emulation, and this host's
+    cache already holds Debian's libpython3.11, a different patch release)."""
     base = Path(sys.base_prefix)
-    opt = Path("/opt/aebd-python")
-    if base.is_relative_to("/root") or base.is_relative_to("/home"):
-        opt.mkdir(parents=True, exist_ok=True)
-        if not os.path.ismount(opt):
-            sh("mount", "--bind", "-o", "ro", str(base), str(opt))
-        libdir = Path(sysconfig.get_config_var("LIBDIR") or base / "lib")
-        lib = sysconfig.get_config_var("INSTSONAME")
-        if lib and (libdir / lib).exists():
-            rel = (libdir / lib).relative_to(base)
-            link = Path("/usr/local/lib") / lib
-            link.parent.mkdir(parents=True, exist_ok=True)
-            if not link.exists():
-                link.symlink_to(opt / rel)
-            sh("ldconfig")
-    else:
-        opt = base
-    venv = Path("/opt/aebd-venv")
     py = f"python{sys.version_info.major}.{sys.version_info.minor}"
-    if not (venv / "bin" / "python").exists():
-        sh(str(opt / "bin" / py), "-m", "venv", "--without-pip", str(venv), timeout=300)
-    site = venv / "lib" / py / "site-packages"
-    ours = sysconfig.get_paths()["purelib"]
-    (site / "aebd-checkout.pth").write_text(f"import site; site.addsitedir({ours!r})\n")
-    return venv / "bin" / "python"
+    if not _hidden(base):
+        return base / "bin" / py, None
+    opt = Path("/opt/aebd-python")
+    opt.mkdir(parents=True, exist_ok=True)
+    if not os.path.ismount(opt):
+        sh("mount", "--bind", "-o", "ro", str(base), str(opt))
+    libdir = Path(sysconfig.get_config_var("LIBDIR") or base / "lib")
+    shared = sysconfig.get_config_var("Py_ENABLE_SHARED")
+    return opt / "bin" / py, (opt / libdir.relative_to(base)) if shared else None
+
+
+def _runtime_dists() -> list[metadata.Distribution]:
+    """aebd's run-time dependencies (no extras), recursively, as installed here."""
+    seen: dict[str, metadata.Distribution] = {}
+    todo: list[tuple[str, frozenset[str]]] = [("aebd", frozenset())]
+    while todo:
+        name, extras = todo.pop()
+        dist = metadata.distribution(name)
+        key = dist.metadata["Name"].lower().replace("_", "-")
+        if name != "aebd":
+            seen[key] = dist
+        for spec in dist.requires or []:
+            req = Requirement(spec)
+            envs = [{"extra": e} for e in sorted(extras)] or [{"extra": ""}]
+            if req.marker is None or any(req.marker.evaluate(env) for env in envs):
+                todo.append((req.name, frozenset(req.extras)))
+    return list(seen.values())
+
+
+def _kept_wheel() -> Path:
+    """The wheel tools/setup.sh built and installed into this venv (kept in VENV/wheel/)."""
+    wheels = sorted((Path(sys.prefix) / "wheel").glob("aebd-*.whl"))
+    if not wheels:
+        pytest.fail(f"no kept wheel in {sys.prefix}/wheel: run bash tools/setup.sh", False)
+    return wheels[-1]
+
+
+def _install_opt_aebd() -> Path:
+    """The built wheel in its own environment at /opt/aebd, with aebd's run-time
+    dependencies copied from this venv (the guest has no network): /opt/aebd/bin/aebd."""
+    py = f"python{sys.version_info.major}.{sys.version_info.minor}"
+    python, libdir = _base_python()
+    dropins = Path("/etc/systemd/system/aebd.service.d")
+    if libdir is not None:
+        dropins.mkdir(parents=True, exist_ok=True)
+        (dropins / "40-interpreter.conf").write_text(
+            f"[Service]\nEnvironment=LD_LIBRARY_PATH={libdir}\n"
+        )
+    env = {**os.environ, "LD_LIBRARY_PATH": str(libdir)} if libdir else None
+    if not (PREFIX / "bin" / "python").exists():
+        sh(str(python), "-m", "venv", "--without-pip", str(PREFIX), timeout=300, env=env)
+    site = PREFIX / "lib" / py / "site-packages"
+    for dist in _runtime_dists():
+        for f in dist.files or []:
+            src = Path(str(dist.locate_file(f)))
+            dest = site / f
+            if src.is_file() and dest.resolve().is_relative_to(site):
+                dest.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copy2(src, dest)
+    pip = [sys.executable, "-m", "pip", "--python", str(PREFIX / "bin" / "python"), "install"]
+    sh(*pip, "-q", "--no-deps", "--no-index", "--force-reinstall", str(_kept_wheel()), timeout=600)
+    return PREFIX / "bin" / "aebd"
 
 
 @pytest.fixture(scope="module")
 def installed() -> Iterator[None]:
     """/usr/bin/aebd and the unit, installed as systemd/install.sh does; vcan0 config."""
-    python = _python_outside_home()
+    t0 = time.monotonic()
     aebd_bin = Path("/usr/bin/aebd")
-    aebd_bin.write_text(f"#!{python}\nimport sys\nfrom aebd.cli import main\nsys.exit(main())\n")
-    aebd_bin.chmod(0o755)
+    aebd_bin.unlink(missing_ok=True)
+    aebd_bin.symlink_to(_install_opt_aebd())
+    figure(f"wheel -> {PREFIX} {time.monotonic() - t0:.1f} s: {sh(str(aebd_bin), '--version')}")
     t0 = time.monotonic()
     sh("sh", str(ROOT / "systemd" / "install.sh"), timeout=600)
     figure(f"systemd/install.sh {time.monotonic() - t0:.1f} s")
@@ -137,7 +197,9 @@ def installed() -> Iterator[None]:
         # (30 s): a drop-in of the guest gives the start more time; nothing else changes.
         dropin = Path("/etc/systemd/system/aebd.service.d")
         dropin.mkdir(parents=True, exist_ok=True)
-        (dropin / "50-emulated-guest.conf").write_text("[Service]\nTimeoutStartSec=600s\n")
+        (dropin / "50-emulated-guest.conf").write_text(
+            f"[Service]\nTimeoutStartSec={START_TIMEOUT_S:.0f}s\n"
+        )
     sh("systemctl", "daemon-reload")
     yield
     sh("systemctl", "stop", UNIT, check=False)
@@ -174,8 +236,33 @@ def _first_status(bus: can.BusABC, timeout_s: float) -> AebStatus | None:
     return None
 
 
-def _wait_active(timeout_s: float) -> tuple[list[str], float]:
-    """Poll ActiveState until active; the states seen and the time it took."""
+def _restarts() -> int:
+    return int(show("NRestarts")["NRestarts"])
+
+
+def _failure(restarts_before: int) -> str | None:
+    """Why the unit is not coming up, or None while it may still be starting: failed, or
+    restarted (a loop of failed starts is not a slow start)."""
+    p = show("ActiveState", "SubState", "Result", "NRestarts", "ExecMainCode", "ExecMainStatus")
+    exit_ = f"Result={p['Result']}, ExecMainCode={p['ExecMainCode']}, "
+    exit_ += f"ExecMainStatus={p['ExecMainStatus']}"
+    if p["ActiveState"] == "failed":
+        return f"{UNIT} failed ({exit_})"
+    if int(p["NRestarts"]) > restarts_before or p["SubState"] == "auto-restart":
+        return f"{UNIT} restarted while starting: {p['NRestarts']} restarts ({exit_})"
+    return None
+
+
+def _why(reason: str) -> AssertionError:
+    """The reason, `systemctl status` and the service's last journal lines."""
+    status = sh("systemctl", "status", UNIT, "--no-pager", "-l", check=False)
+    journal = sh("journalctl", "-u", UNIT, "-n", "30", "-o", "cat", "--no-pager", check=False)
+    return AssertionError(f"{reason}\n--- systemctl status\n{status}\n--- journal\n{journal}")
+
+
+def _wait_active(timeout_s: float, restarts_before: int) -> tuple[list[str], float]:
+    """Poll ActiveState until active; the states seen and the time it took. Raises at once
+    (with the reason) when the unit fails or restarts instead."""
     seen: list[str] = []
     t0 = time.monotonic()
     while time.monotonic() - t0 < timeout_s:
@@ -184,16 +271,17 @@ def _wait_active(timeout_s: float) -> tuple[list[str], float]:
             seen.append(state)
         if state == "active":
             return seen, time.monotonic() - t0
-        if state == "failed":
-            break
+        if (why := _failure(restarts_before)) is not None:
+            raise _why(f"{why}; states {seen}")
         time.sleep(0.05)
-    journal = sh("journalctl", "-u", UNIT, "--no-pager", check=False)
-    raise AssertionError(f"not active after {timeout_s} s: {seen}; {journal[-3000:]}")
+    raise _why(f"not active after {timeout_s} s: {seen}")
 
 
 def _stable(seconds: float = 3.0, timeout_s: float = START_TIMEOUT_S) -> int:
-    """Wait until the service is active with the same MainPID for ``seconds``; the PID."""
+    """Wait until the service is active with the same MainPID for ``seconds``; the PID.
+    Raises at once (with the reason) when the unit fails or restarts instead."""
     deadline = time.monotonic() + timeout_s
+    restarts_before = _restarts()
     pid, since = -1, time.monotonic()
     while time.monotonic() < deadline:
         props = show("ActiveState", "MainPID")
@@ -202,11 +290,10 @@ def _stable(seconds: float = 3.0, timeout_s: float = START_TIMEOUT_S) -> int:
             pid, since = cur, time.monotonic()
         elif pid > 0 and time.monotonic() - since >= seconds:
             return pid
+        if (why := _failure(restarts_before)) is not None:
+            raise _why(why)
         time.sleep(0.1)
-    journal = sh("journalctl", "-u", UNIT, "-o", "cat", "--no-pager", check=False)
-    raise AssertionError(
-        f"not stably active within {timeout_s} s: {show('ActiveState')}: {journal[-3000:]}"
-    )
+    raise _why(f"not stably active within {timeout_s} s: {show('ActiveState')}")
 
 
 def test_service_is_active_only_after_ready(installed: None) -> None:
@@ -214,8 +301,9 @@ def test_service_is_active_only_after_ready(installed: None) -> None:
     once the bus is open), active after."""
     sh("systemctl", "reset-failed", UNIT, check=False)
     t0 = time.monotonic()
+    restarts = _restarts()
     sh("systemctl", "start", "--no-block", UNIT)
-    seen, took = _wait_active(START_TIMEOUT_S)
+    seen, took = _wait_active(START_TIMEOUT_S, restarts)
     props = show("StatusText", "MainPID", "Type")
     assert "activating" in seen and seen[-1] == "active", seen
     assert props["Type"] == "notify"
@@ -251,7 +339,7 @@ def test_journal_shows_the_state_change_lines(installed: None, feeder: None) -> 
             raise AssertionError("no STANDBY status on the feeder's sensors")
     time.sleep(1.0)
     lines = sh("journalctl", "-u", UNIT, "-o", "cat", "--no-pager")
-    assert "state START -> FAULT" in lines, lines[-2000:]
+    # Start-up (docs/icd.md): STANDBY at once, or FAULT until the sensors are seen.
     assert "-> STANDBY" in lines, lines[-2000:]
     changes = [ln for ln in lines.splitlines() if ln.startswith("INFO state ") or " state " in ln]
     figure(f"journal state-change lines: {changes[:3]}")
@@ -308,7 +396,9 @@ def test_stop_sends_a_zero_command_and_exits_0(installed: None) -> None:
 
 
 def test_watchdog_kills_and_restarts_a_hung_daemon(installed: None) -> None:
-    sh("systemctl", "start", UNIT, timeout=START_TIMEOUT_S)
+    restarts = _restarts()
+    sh("systemctl", "start", "--no-block", UNIT)
+    _wait_active(START_TIMEOUT_S, restarts)
     old = _stable()
     props = show("MainPID", "WatchdogUSec", "RestartUSec", "NRestarts")
     assert int(props["MainPID"]) == old
@@ -340,3 +430,48 @@ def test_watchdog_kills_and_restarts_a_hung_daemon(installed: None) -> None:
         f"process {total:.1f} s (WatchdogSec {props['WatchdogUSec']}, "
         f"RestartSec {props['RestartUSec']})"
     )
+
+
+#: ExecStart lines that cannot start, and what the failure message must show of the cause.
+BROKEN = {
+    # What a checkout hidden by the sandbox gave: the import fails (exit 1, restarted).
+    "import fails": (f"{PREFIX}/bin/python -c 'import aebd_not_installed'", "ModuleNotFound"),
+    # A usage error (exit 2: RestartPreventExitStatus, failed at once).
+    "unknown option": ("/usr/bin/aebd run --config /etc/aebd/aebd.toml --no-such-option",
+                       "--no-such-option"),
+    # No such program (203/EXEC, restarted).
+    "no executable": ("/usr/bin/aebd-not-installed run", "aebd-not-installed"),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", sorted(BROKEN))
+def test_a_unit_that_cannot_start_fails_within_a_minute_with_the_reason(
+    installed: None, case: str
+) -> None:
+    """Last in the module: a drop-in breaks ExecStart. The start wait gives up on the first
+    failed or restarted start, not on a timeout, with the exit status, `systemctl status`
+    and the journal (naming the cause) in its message. The time it took is printed: the
+    daemon's own start-up (Python under emulation here) up to its failure, under 60 s."""
+    sh("systemctl", "stop", UNIT, check=False)
+    dropin = Path("/etc/systemd/system/aebd.service.d/90-broken.conf")
+    command, cause = BROKEN[case]
+    dropin.write_text(f"[Service]\nExecStart=\nExecStart={command}\n")
+    try:
+        sh("systemctl", "daemon-reload")
+        sh("systemctl", "reset-failed", UNIT, check=False)
+        restarts = _restarts()
+        t0 = time.monotonic()
+        sh("systemctl", "start", "--no-block", UNIT)
+        with pytest.raises(AssertionError) as err:
+            _wait_active(START_TIMEOUT_S, restarts)
+        took = time.monotonic() - t0
+    finally:
+        sh("systemctl", "stop", UNIT, check=False)
+        dropin.unlink()
+        sh("systemctl", "daemon-reload")
+        sh("systemctl", "reset-failed", UNIT, check=False)
+    message = str(err.value)
+    figure(f"broken unit ({case}) reported after {took:.1f} s: {message.splitlines()[0]}")
+    assert message.startswith(f"{UNIT} failed") or message.startswith(f"{UNIT} restarted"), message
+    assert "ExecMainStatus=" in message and "--- systemctl status" in message, message
+    assert cause in message.split("--- systemctl status")[1], message
