@@ -23,8 +23,11 @@ ours; for aebd the five sensor messages, for the simulator also AEB_BRAKE_CMD/AE
   (``on_frame`` returns ``MESSAGE_INVALID``); the frame that brings the count back to zero
   makes the message valid and its values are used.
 - Stale: no accepted frame for ``min(10 * period, 100 ms)``; age >= timeout (1 ns
-  tolerance, so that lockstep times ``k * period`` behave), or no frame ever, or a
-  non-finite ``now_s`` (freshness cannot be shown: fail safe).
+  tolerance, so that lockstep times ``k * period`` behave), or a non-finite ``now_s``
+  (freshness cannot be shown: fail safe). Start-up (ICD, Receiver): a message never
+  received is "not yet received", not stale, until its timeout has passed since the first
+  :meth:`RxMonitor.fault_flags` query, which the runtime makes in its first control cycle;
+  after that it is stale as above (and before any query, always).
 - A frame with one of ``own_tx_ids`` is, by definition, one we did not send (the runtime
   never feeds its own transmissions back): impersonation, held for ``impersonation_hold_s``
   after the last such frame. Its values are never used.
@@ -129,8 +132,12 @@ class _Track:
         if self.error_count >= icd.INVALID_AT_ERRORS:
             self.valid = False
 
-    def stale(self, now_s: float) -> bool:
+    def stale(self, now_s: float, start_s: float | None) -> bool:
+        """Stale at ``now_s``; a message never received is aged from ``start_s`` (the
+        first cycle; None: no cycle yet, stale)."""
         t = self.latest_time_s
+        if t is None:
+            t = start_s
         return t is None or not now_s - t < self.timeout_s - _TOLERANCE_S  # NaN: stale
 
 
@@ -166,6 +173,7 @@ class RxMonitor:
         self._impersonation_frames = 0
         self._unknown_frames = 0
         self._out_of_range: str | None = None
+        self._start_s: float | None = None  # the first fault_flags query (the first cycle)
 
     def timeout_s(self, cls: type[Message]) -> float:
         """How long ``cls`` may go without an accepted frame before it is stale."""
@@ -254,7 +262,7 @@ class RxMonitor:
         return self._track(cls).latest_time_s
 
     def is_stale(self, cls: type[Message], now_s: float) -> bool:
-        return self._track(cls).stale(now_s)
+        return self._track(cls).stale(now_s, self._start_s)
 
     def is_valid(self, cls: type[Message]) -> bool:
         """False from five errors until the error count is back at zero."""
@@ -268,11 +276,15 @@ class RxMonitor:
         """FaultFlags bits 0-4 (stale), 5 (any monitored message invalid), 7 (impersonation).
 
         Bit 6 (implausible) is the runtime's plausibility check; see ``stats()`` for
-        out-of-range counts.
+        out-of-range counts. The first query (with a finite ``now_s``) is the start of the
+        ICD's start-up window: a message not yet received is not stale before its timeout.
         """
+        start = self._start_s
+        if start is None and math.isfinite(now_s):
+            start = self._start_s = now_s
         flags = 0
         for track in self._stale_tracks:
-            if track.stale(now_s):
+            if track.stale(now_s, start):
                 flags |= track.stale_bit
         for track in self._tracks.values():
             if not track.valid:
@@ -311,9 +323,11 @@ class RxMonitor:
         )
 
     def reset(self) -> None:
-        """Forget everything received (all messages stale, no counter references)."""
+        """Forget everything received (no counter references; the next query starts a
+        new start-up window, as for a new run)."""
         for track in self._tracks.values():
             track.clear()
+        self._start_s = None
         self._last_impersonation_s = None
         self._impersonation_frames = 0
         self._unknown_frames = 0

@@ -10,8 +10,10 @@ The radar sample given to the core is the latest one only when it fits the lead'
 otherwise the track's last confirmed sample, or no lead.
 
 Before a message has ever been received its values are neutral (no lead, standstill, no
-pedal, AEB switch on) and its stale bit is set, so the core is in FAULT (or, for
-POWERTRAIN/DRIVER_INPUT, which do not fault, works on those neutral values).
+pedal, AEB switch on). Until its timeout has passed since the first cycle it is "not yet
+received" (ICD, Receiver: no lead, no braking, its stale bit clear, STANDBY); after that
+its stale bit is set, so the core is in FAULT (or, for POWERTRAIN/DRIVER_INPUT, which do
+not fault, works on those neutral values).
 """
 
 from __future__ import annotations

@@ -21,7 +21,9 @@ bit 0 lead (the radar-track group, or the lead's message, stale), bit 1 wheel sp
 bit 2 ego motion (speed, acceleration, brake pressure, grade), bit 3 powertrain (torque,
 pedal), bit 4 driver input (brake pedal, AEB switch), bit 5 any message invalid, bit 7 a
 frame with the id of one of our outputs that we did not send (only when transmitting; in
-shadow mode the car's own ECU sends those ids). Time is passed in, never read.
+shadow mode the car's own ECU sends those ids). Start-up (ICD, Receiver): an input never
+received is "not yet received", not stale, until its timeout has passed since the first
+``fault_flags`` query (the runtime's first control cycle). Time is passed in, never read.
 
 **Per cycle it is cheap.** The bookkeeping is done as frames arrive: each stale timer (a
 message with a stale bit, or the track group) is refreshed by its accepted frames, the
@@ -83,16 +85,22 @@ class Received:
 class _Timer:
     """One stale timer: a message with a stale bit, or the radar-track group."""
 
-    __slots__ = ("bits", "flagged", "last_s", "timeout_s")
+    __slots__ = ("bits", "flagged", "last_s", "since_s", "timeout_s")
 
     def __init__(self, timeout_s: float, bits: int) -> None:
         self.timeout_s = timeout_s
         self.bits = bits
         self.last_s: float | None = None
+        self.since_s: float | None = None  # the first cycle: "not yet received" is aged from it
         self.flagged = True  # stale in the flags last computed (nothing received yet)
 
-    def stale(self, now_s: float) -> bool:
+    def ref_s(self) -> float | None:
+        """The time its age counts from: the last accepted frame, else the first cycle."""
         t = self.last_s
+        return self.since_s if t is None else t
+
+    def stale(self, now_s: float) -> bool:
+        t = self.ref_s()
         return t is None or not now_s - t < self.timeout_s - _TOL_S  # NaN: stale
 
 
@@ -110,8 +118,11 @@ class _Message:
         self.frames_ok = 0
         self.dlc_errors = 0
 
-    def stale(self, now_s: float) -> bool:
+    def stale(self, now_s: float, start_s: float | None = None) -> bool:
+        """Stale at ``now_s``; never received, it is aged from ``start_s`` (None: stale)."""
         t = self.last_s
+        if t is None:
+            t = start_s
         return t is None or not now_s - t < self.timeout_s - _TOL_S  # NaN: stale
 
 
@@ -164,6 +175,7 @@ class ProfileReceiver:
         self._stale_flags = 0  # of the timers, when last walked
         self._walk_s = _INF  # the time of the last walk: the flags hold from then ...
         self._check_s = -_INF  # ... until this (no timer can be stale before it)
+        self._start_s: float | None = None  # the first fault_flags query: the first cycle
 
     def on_frame(self, role: str, frame_id: object, data: object, now_s: float) -> Received:
         """Check one received frame and do the bookkeeping; never raises."""
@@ -214,7 +226,7 @@ class ProfileReceiver:
         return [t for _i, (t, m) in sorted(self._tracks.items()) if not m.stale(now_s)]
 
     def is_stale(self, message: str, now_s: float) -> bool:
-        return self._by_name[message].stale(now_s)
+        return self._by_name[message].stale(now_s, self._start_s)
 
     def tracks_stale(self, now_s: float) -> bool:
         """Whether the radar-track group is stale (no slot's frame within the timeout);
@@ -228,6 +240,11 @@ class ProfileReceiver:
         return self._by_name[message].timeout_s
 
     def fault_flags(self, now_s: float) -> int:
+        if self._start_s is None and now_s == now_s and abs(now_s) < _INF:
+            self._start_s = now_s  # the first cycle: the start-up window begins
+            for timer in self._timers:
+                timer.since_s = now_s
+            self._check_s = -_INF
         if not self._walk_s <= now_s < self._check_s:  # a deadline passed, time went
             self._walk(now_s)  # back, or NaN: walk the timers
         flags = self._stale_flags
@@ -247,7 +264,7 @@ class ProfileReceiver:
                 flags |= timer.bits
             else:
                 timer.flagged = False
-                t = timer.last_s
+                t = timer.ref_s()
                 assert t is not None  # not stale
                 deadline = t + timer.timeout_s - _TOL_S - _EARLY_S
                 if deadline < check_s:

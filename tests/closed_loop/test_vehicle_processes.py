@@ -10,7 +10,6 @@ import signal
 import subprocess
 import sys
 from pathlib import Path
-from typing import Any
 
 import pytest
 
@@ -46,24 +45,14 @@ def test_closed_loop_spawns_aebd_on_the_car_profile(car: str, tmp_path: Path) ->
     assert rep["vehicle"] == car and rep["completed"] and not rep["collision"]
     assert rep["daemon_problem"] is None
     sequence = rep["state_sequence"]
-    started_stale = _startup_stale(sequence, int(rep["fault_flags_seen"]))
-    states = [s for _t, s in sequence[1:] if started_stale] or [s for _t, s in sequence]
+    # ICD, Receiver: the first cycle is STANDBY even with nothing received yet (a daemon that
+    # joins a channel's group late runs tick 0 on inputs "not yet received", not stale)
+    states = [s for _t, s in sequence]
     assert states[:3] == ["STANDBY", "PARTIAL_RECOVERY", "FULL"], sequence
+    assert "FAULT" not in states and int(rep["fault_flags_seen"]) == 0, sequence
     local = run_vehicle_in_process("paper_full", car).report
-    if rep["clock_retries"] == 0 and not started_stale:  # same frames, same ticks: same answers
+    if rep["clock_retries"] == 0:  # same frames, same ticks: same answers
         assert rep["brake_cmd_sha256"] == local["brake_cmd_sha256"]
-
-
-def _startup_stale(sequence: list[list[Any]], flags_seen: int) -> bool:
-    """aebd ran tick 0 without its inputs: FAULT from 0 s, for at most 0.1 s, and no flag but
-    the three stale ones (0-2) in the whole run. Over udp_multicast the daemon can join a
-    channel's group between a startup retry's tick-0 frames and its SIM_CLOCK(0), and so run
-    tick 0 with nothing received (docs/simulator.md, lockstep). Anything else fails."""
-    if len(sequence) < 2 or sequence[0][1] != "FAULT":
-        return False
-    assert sequence[0][0] == 0.0 and sequence[1][0] <= 0.1 + 1e-9, sequence
-    assert flags_seen & ~0b111 == 0, f"fault flags {flags_seen:#x}"
-    return True
 
 
 def _udp_channels(roles: list[str]) -> tuple[list[str], list[str]]:

@@ -53,9 +53,20 @@ def fresh(**kwargs: object) -> tuple[RxMonitor, Encoder]:
     return RxMonitor(DB, **kwargs), Encoder(DB)  # type: ignore[arg-type]
 
 
-def test_before_any_frame_everything_is_stale() -> None:
+def test_before_any_frame_nothing_is_stale_until_its_timeout_since_the_first_cycle() -> None:
+    """ICD, Receiver: a message never received is "not yet received" until its timeout has
+    passed since the first control cycle (the first fault_flags query, here at 5 s); then
+    it is stale as any other."""
     mon, _ = fresh()
-    assert mon.fault_flags(0.0) == ALL_STALE
+    assert mon.is_stale(RadarLead, 5.0)  # no cycle yet: nothing to age it from
+    assert mon.fault_flags(5.0) == 0
+    seen = 0
+    for cls, bit in STALE_FLAG.items():
+        timeout_s = mon.timeout_s(cls)
+        assert not mon.fault_flags(5.0 + timeout_s - 0.0005) & bit
+        assert mon.fault_flags(5.0 + timeout_s) & bit
+        seen |= bit
+    assert mon.fault_flags(5.2) == ALL_STALE == seen
     assert mon.latest(RadarLead) is None and mon.latest_time_s(RadarLead) is None
 
 
@@ -284,7 +295,8 @@ def test_sim_clock_is_decoded_not_monitored() -> None:
     mon, enc = fresh()
     res = mon.on_frame(0x7F0, enc.encode(SimClock(7, 2000)).data, 0.0)
     assert res.status is OK and res.message == SimClock(7, 2000)
-    assert mon.fault_flags(0.0) == ALL_STALE
+    assert mon.fault_flags(0.0) == 0  # start-up: not yet received
+    assert mon.fault_flags(0.1) == ALL_STALE  # SIM_CLOCK refreshes no sensor message
     assert mon.on_frame(0x7F0, bytes(3), 0.0).status is DecodeStatus.BAD_DLC
 
 
@@ -314,7 +326,8 @@ def test_reset_forgets_everything() -> None:
     for _ in range(6):
         feed(mon, enc, SENSORS[RadarLead], 0.0, corrupt_crc=True)
     mon.reset()
-    assert mon.fault_flags(0.0) == ALL_STALE
+    assert mon.fault_flags(1.0) == 0  # a new run: a new start-up window from this cycle
+    assert mon.fault_flags(1.1) == ALL_STALE
     assert mon.latest(RadarLead) is None and mon.is_valid(RadarLead)
     assert mon.stats().of(RadarLead).crc_errors == 0
     assert feed(mon, enc, SENSORS[RadarLead], 0.0) is OK  # new reference, whatever counter

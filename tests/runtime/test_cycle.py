@@ -109,8 +109,12 @@ def test_status_carries_fault_flags_and_overruns_mod_256() -> None:
     st = decode(DB, frames[1].arbitration_id, frames[1].data).message
     assert isinstance(st, AebStatus)
     assert st.cycle_overruns == 2
-    assert st.fault_flags == 0x1F  # nothing received yet: all five stale
-    assert st.state == 5 and st.ttc_star_s == 25.5
+    # the first cycle, nothing received yet: "not yet received" (ICD start-up), STANDBY
+    assert st.fault_flags == 0 and st.state == 0 and st.ttc_star_s == 25.5
+    frames = cycle.run(0.6, True, 259)  # 100 ms later nothing still: all five stale
+    st = decode(DB, frames[1].arbitration_id, frames[1].data).message
+    assert isinstance(st, AebStatus) and st.cycle_overruns == 3
+    assert st.fault_flags == 0x1F and st.state == 5 and st.ttc_star_s == 25.5
 
 
 def test_lead_sample_time_is_the_receive_time() -> None:

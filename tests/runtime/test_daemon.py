@@ -208,9 +208,19 @@ def test_monotonic_daemon_paces_notifies_reloads_and_stops(tmp_path: Path) -> No
         # deadlines (+-1 at the edges); FAULT: nothing is sent to it
         skipped = (statuses[-1].cycle_overruns - statuses[0].cycle_overruns) % 256
         assert len(commands) // 10 - 1 <= len(statuses) <= (len(commands) + skipped) // 10 + 2
-        assert statuses and all(
-            s.state == AebState.FAULT and s.fault_flags & 0x1F == 0x1F for s in statuses
+        # nothing ever received: STANDBY with no flag in the ICD's start-up window (from the
+        # first cycle, 20 ms for the radar, wheels and ego motion, 100 ms for the others: at
+        # most 6 statuses, if the bus was joined that early), then FAULT to the end, with all
+        # five stale bits from 100 ms on
+        n_up = next(
+            (i for i, s in enumerate(statuses) if s.state != AebState.STANDBY), len(statuses)
         )
+        assert n_up <= 6 and all(s.fault_flags == 0 for s in statuses[:n_up]), statuses[:8]
+        faults = statuses[n_up:]
+        assert faults and all(
+            s.state == AebState.FAULT and s.fault_flags & 0x07 == 0x07 for s in faults
+        )
+        assert all(s.fault_flags & 0x1F == 0x1F for s in faults[6:]), faults[:8]
         # SIM_CLOCK is ignored on the monotonic clock: no extra answers, no crash
         sim.send(SimClock(5, 2000))
         # a bad configuration on SIGHUP is logged and the old one kept

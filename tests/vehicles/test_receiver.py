@@ -29,6 +29,9 @@ def test_kona_log_per_channel_no_invalid_message_and_the_missing_radar_flagged()
     receivers = {ch: ProfileReceiver(KONA) for ch in ("pcan", "ccan")}
     last = 0.0
     for t, channel, frame_id, data in frames(KONA_LOG):
+        if last == 0.0:  # the first cycle: the start-up window begins
+            for rx in receivers.values():
+                assert rx.fault_flags(t) == 0  # nothing received yet, nothing stale yet
         receivers[channel].on_frame("powertrain", frame_id, data, t)
         last = t
         if 1958.0 < t < 1962.0:  # car on: everything but the radar arrives
@@ -75,7 +78,9 @@ def test_timeouts_per_message() -> None:
     rx = ProfileReceiver(KONA)
     assert rx.timeout_s("WHL_SPD11") == 0.1  # 10 x 20 ms, capped at 100 ms
     assert abs(rx.timeout_s("ESP12") - 0.1) < 1e-12
-    assert rx.fault_flags(0.0) & 0b11111 == 0b11111  # nothing received yet
+    assert rx.fault_flags(0.0) == 0  # the first cycle: nothing received yet, not stale yet
+    assert not rx.is_stale("WHL_SPD11", 0.0999) and rx.is_stale("WHL_SPD11", 0.1)
+    assert rx.fault_flags(0.1) & 0b11111 == 0b11111  # its timeout since the first cycle
     rx.on_frame("powertrain", 0x386, _whl(0), 1.0)
     assert not rx.is_stale("WHL_SPD11", 1.0999)
     assert rx.is_stale("WHL_SPD11", 1.1)
@@ -209,6 +214,7 @@ TIMES = st.lists(
 def test_incremental_fault_flags_are_those_of_a_full_walk(events: list[Any]) -> None:
     """The cheap per-cycle check gives what checking every message would, at any time."""
     rx = ProfileReceiver(RAV4)
+    rx.fault_flags(0.0)  # the first cycle (the start-up window: is_stale agrees from here)
     car = ProfileCodec(RAV4.profile, RAV4.dbcs)
     profile = RAV4.profile
     bits: dict[str, int] = {}

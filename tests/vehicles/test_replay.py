@@ -43,8 +43,8 @@ def test_rav4_drive_standby_throughout_with_the_car_ahead(tmp_path: Path) -> Non
     assert stats.unmapped_frames > 0  # can0tx/can1tx: the driving computer's frames
     rows = _rows(trace)
     states = Counter(r["state"] for r in rows)
-    # FAULT only until every message has come once (the first few ms), then STANDBY
-    assert set(states) <= {"FAULT", "STANDBY"} and states["FAULT"] < 20, states
+    # STANDBY from the first cycle (ICD, Receiver: not yet received is not stale)
+    assert set(states) == {"STANDBY"}, states
     assert all(r["fcw"] == "0" and r["mode"] == "NONE" for r in rows)  # no warning, no braking
     leads = [r for r in rows if r["lead_valid"] == "1"]
     assert len(leads) > 0.95 * len(rows)
@@ -133,9 +133,14 @@ def test_channel_map_moves_the_roles(tmp_path: Path, swap: bool) -> None:
         vehicle=load_profile("toyota_rav4_2017"),
         channel_map=cmap,
     )
-    states = Counter(r["state"] for r in _rows(trace))
+    rows = _rows(trace)
+    states = Counter(r["state"] for r in rows)
     if swap:
-        assert states["FAULT"] == sum(states.values())
+        # STANDBY only in the start-up window (ICD, Receiver: 100 ms, 50 cycles of 2 ms),
+        # then FAULT to the end
+        t0 = float(rows[0]["t_s"])
+        late = [r["state"] for r in rows if float(r["t_s"]) - t0 >= 0.1 - 1e-6]
+        assert set(late) == {"FAULT"} and states["STANDBY"] == len(rows) - len(late) == 50
     else:
         assert states["STANDBY"] > 9900
 
