@@ -24,13 +24,20 @@ def missing_sim_extra() -> list[str]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from hil_sim.cli import campaign_cmd, closed_loop_cmd, list_cmd, run_cmd, sweep_cmd  # the extra
+    from hil_sim.cli import (  # the extra
+        campaign_cmd,
+        closed_loop_cmd,
+        list_cmd,
+        naturalistic_cmd,
+        run_cmd,
+        sweep_cmd,
+    )
 
     parser = argparse.ArgumentParser(
         prog="hil_sim", description="Hardware-in-the-loop simulator for aebd (talks CAN only)."
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for module in (run_cmd, closed_loop_cmd, sweep_cmd, list_cmd, campaign_cmd):
+    for module in (run_cmd, closed_loop_cmd, sweep_cmd, list_cmd, campaign_cmd, naturalistic_cmd):
         module.add_subparser(sub)
     return parser
 

@@ -1,0 +1,1 @@
+"""Naturalistic replay: real car-following episodes through aebd (docs/naturalistic.md)."""
