@@ -88,7 +88,7 @@ PY
     grep -o 'aebd build: .*' "$log" | sed "s|^|setup: |" || true
     wheel=$(ls "$dist"/aebd-*.whl)
     "$venv/bin/python" -m pip uninstall -q -y aebd 2>/dev/null || true
-    "$venv/bin/python" -m pip install -q "${wheel}[sim,test,campaign]"
+    "$venv/bin/python" -m pip install -q "${wheel}[sim,test,campaign,traffic]"
     # The wheel is kept beside the venv: the systemd bench installs this very wheel into an
     # environment of its own, as an integrator would (tests/systemd, docs/daemon.md).
     rm -rf "$venv/wheel"
