@@ -27,6 +27,7 @@ from dataclasses import MISSING, dataclass, field, fields
 from pathlib import Path
 from typing import Any, Literal, TypeVar
 
+from aebd.config_profiles import DEFAULT_PROFILE, PROFILES, with_profile
 from aebd.core.lead_consistency import LeadConsistencyParams
 from aebd.core.params import AlgorithmParams, ControllerParams, LeadEstimatorParams
 from aebd.core.plausibility import PlausibilityParams
@@ -89,6 +90,9 @@ class AebdConfig:
     lead_consistency: LeadConsistencyParams = field(default_factory=LeadConsistencyParams)
     controller: ControllerParams = field(default_factory=ControllerParams)
     source: str = "<defaults>"
+    #: ``[algorithm] profile``: the named configuration the file starts from
+    #: (:mod:`aebd.config_profiles`; ``"default"``: the built-in defaults)
+    profile: str = DEFAULT_PROFILE
     #: the ``[estimator]`` keys the configuration gave (a car profile's input stage fills
     #: in its own defaults for the others: aebd.runtime.vehicle_inputs)
     estimator_keys: frozenset[str] = frozenset()
@@ -212,8 +216,13 @@ def _check_runtime(rt: RuntimeConfig, control_period_s: float, errors: list[str]
 
 
 def parse_config(doc: Mapping[str, object], source: str = "<string>") -> AebdConfig:
-    """Validate a parsed TOML document; raise :class:`ConfigError` listing every problem."""
+    """Validate a parsed TOML document; raise :class:`ConfigError` listing every problem.
+
+    ``[algorithm] profile`` names the configuration the other keys start from
+    (:mod:`aebd.config_profiles`): its keys fill in what the document does not set.
+    """
     errors: list[str] = []
+    profile, doc = _resolve_profile(doc, errors)
     sections = (
         "bus",
         "inputs",
@@ -263,8 +272,31 @@ def parse_config(doc: Mapping[str, object], source: str = "<string>") -> AebdCon
             vehicle=vehicle, tyre=tyre, algorithm=algorithm, estimator=estimator
         ),
         source=source,
+        profile=profile,
         estimator_keys=frozenset(est_doc) if isinstance(est_doc, Mapping) else frozenset(),
     )
+
+
+def _resolve_profile(
+    doc: Mapping[str, object], errors: list[str]
+) -> tuple[str, Mapping[str, object]]:
+    """(profile name, the document without ``algorithm.profile``, the profile filled in)."""
+    alg = doc.get("algorithm")
+    if not isinstance(alg, Mapping) or "profile" not in alg:
+        return DEFAULT_PROFILE, doc
+    name = alg["profile"]
+    rest = {k: v for k, v in alg.items() if k != "profile"}
+    doc = {**doc, "algorithm": rest}
+    if not isinstance(name, str) or name not in PROFILES:
+        known = ", ".join(PROFILES)
+        errors.append(f"algorithm.profile = {_fmt(name)}: unknown profile (known: {known})")
+        return DEFAULT_PROFILE, doc
+    return name, with_profile(doc, name)
+
+
+def profile_config(name: str) -> AebdConfig:
+    """The built-in configuration of a named profile (``[algorithm] profile = name`` alone)."""
+    return parse_config({"algorithm": {"profile": name}}, source=f"<profile {name}>")
 
 
 def load_config(path: Path) -> AebdConfig:

@@ -7,7 +7,8 @@ frames, SIM_CLOCK k and the daemon's AEB_BRAKE_CMD / AEB_STATUS: replayed on the
 clock); ``*_aebd`` ones by the daemon's own recorder (inputs stamped with the tick time, no
 SIM_CLOCK, the shutdown frames at the end: replayed on the logged commands). Replaying one with
 ``aebd replay FILE --compare`` must reproduce every command bit for bit; when a behaviour
-change is intended, run this, look at the diff of the summaries it prints, and commit.
+change is intended, run this (aebd runs ``[algorithm] profile = "paper"``: the golden logs
+are the seed's behaviour), look at the diff of the summaries it prints, and commit.
 
 Usage: ``python tools/regen_golden.py [--out DIR] [--only NAME ...] [--ticks N]``
 """
@@ -25,7 +26,7 @@ from pathlib import Path
 import can
 
 from aebd.codec import AebStatus, decode, load_database
-from aebd.config import AebdConfig
+from aebd.config import profile_config
 from aebd.icd import AEBD_RECEIVE_IDS
 from aebd.logs import LogError, open_log, open_recorder
 from aebd.runtime.bus import open_bus
@@ -75,7 +76,9 @@ def record(golden: Golden, out_dir: Path) -> Path:
     aebd_side = golden.side == "aebd"
     try:
         server = BusClockServer(
-            ControlCycle(AebdConfig(), db), daemon_bus, recorder=recorder if aebd_side else None
+            ControlCycle(profile_config("paper"), db),
+            daemon_bus,
+            recorder=recorder if aebd_side else None,
         )
         run = run_lockstep(
             Simulation(scenario, db),

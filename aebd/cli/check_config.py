@@ -39,7 +39,8 @@ def summary(config: AebdConfig) -> list[str]:
         f"{config.runtime.realtime_priority}, mlock={config.runtime.mlock}, "
         f"gc_freeze={config.runtime.gc_freeze}, log_level={config.runtime.log_level}",
         f"algorithm: ttc_brake_s={alg.ttc_brake_s:g} ttc_emerg_s={alg.ttc_emerg_s:g} "
-        f"control_period_s={alg.control_period_s:g} profile={alg.pressure_profile}",
+        f"control_period_s={alg.control_period_s:g} pressure_profile={alg.pressure_profile} "
+        f"profile={config.profile}",
         f"vehicle: mass_kg={veh.mass_kg:g} rolling_radius_m={veh.rolling_radius_m:g}",
     ]
 

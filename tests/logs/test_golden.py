@@ -2,7 +2,10 @@
 in-process lockstep runs of hil_sim and aebd): the current controller must reproduce every
 logged command and status bit for bit, and a behaviour change must show as a divergence.
 
-When a change of behaviour is intended: ``python tools/regen_golden.py`` (docs/logs.md).
+The golden logs are the seed's behaviour: they replay under ``[algorithm] profile =
+"paper"`` (:mod:`aebd.config_profiles`), which must keep reproducing them whatever the
+defaults become. When a change of the paper profile's behaviour is intended: ``python
+tools/regen_golden.py`` (docs/logs.md).
 """
 
 from __future__ import annotations
@@ -14,8 +17,7 @@ from typing import Any
 import pytest
 
 from aebd.codec import AebDatabase
-from aebd.config import AebdConfig
-from aebd.core.params import AlgorithmParams, ControllerParams
+from aebd.config import AebdConfig, profile_config
 from aebd.replay.runner import replay_file
 
 DATA = Path(__file__).resolve().parents[1] / "data"
@@ -30,6 +32,7 @@ GOLDEN = {
 }
 
 REGEN = "; if the change is intended, run tools/regen_golden.py"
+PAPER = profile_config("paper")
 
 
 def test_the_golden_set_is_there_and_small() -> None:
@@ -41,7 +44,7 @@ def test_the_golden_set_is_there_and_small() -> None:
 @pytest.mark.parametrize("name", sorted(GOLDEN))
 def test_golden_log_replays_bit_for_bit(db: AebDatabase, name: str) -> None:
     clock, commands = GOLDEN[name]
-    outcome = replay_file(DATA / f"{name}.log.gz", AebdConfig(), db, compare=True)
+    outcome = replay_file(DATA / f"{name}.log.gz", PAPER, db, compare=True)
     cmp = outcome.comparison
     assert cmp is not None
     assert cmp.first is None, cmp.first.describe() + REGEN
@@ -53,8 +56,8 @@ def test_golden_log_replays_bit_for_bit(db: AebDatabase, name: str) -> None:
 
 
 def _with(**algorithm: Any) -> AebdConfig:
-    changed = replace(AlgorithmParams(), **algorithm)
-    return replace(AebdConfig(), controller=ControllerParams(algorithm=changed))
+    changed = replace(PAPER.controller.algorithm, **algorithm)
+    return replace(PAPER, controller=replace(PAPER.controller, algorithm=changed))
 
 
 @pytest.mark.parametrize(
@@ -67,7 +70,7 @@ def _with(**algorithm: Any) -> AebdConfig:
 def test_a_behaviour_change_diverges_with_tick_and_signal(
     db: AebDatabase, name: str, change: dict[str, float], message: str | None
 ) -> None:
-    baseline = replay_file(DATA / f"{name}.log.gz", AebdConfig(), db, compare=True).comparison
+    baseline = replay_file(DATA / f"{name}.log.gz", PAPER, db, compare=True).comparison
     assert baseline is not None and baseline.matches
     cmp = replay_file(DATA / f"{name}.log.gz", _with(**change), db, compare=True).comparison
     assert cmp is not None and cmp.first is not None

@@ -184,3 +184,27 @@ def test_version_and_no_command() -> None:
     assert res.returncode == 0 and res.stdout.startswith("aebd ")
     res = _aebd()
     assert res.returncode == 2 and "command is required" in res.stderr
+
+
+def test_the_paper_profile_fills_in_its_keys_under_the_file() -> None:
+    paper = parse_config({"algorithm": {"profile": "paper"}})
+    assert paper.profile == "paper"
+    assert paper.controller.estimator.mode == "off"
+    # a key the file sets wins over its profile; the others keep the profile's value
+    mine = parse_config(
+        {"algorithm": {"profile": "paper", "ttc_brake_s": 4.5}, "estimator": {"mode": "auto"}}
+    )
+    assert mine.controller.estimator.mode == "auto"
+    assert mine.controller.algorithm.ttc_brake_s == 4.5
+    # the profile's estimator keys count as given (a car's input stage keeps them)
+    assert "mode" in paper.estimator_keys
+    assert parse_config({"algorithm": {"profile": "default"}}).controller == AebdConfig().controller
+
+
+def test_an_unknown_profile_is_one_line() -> None:
+    assert errors_of({"algorithm": {"profile": "fast"}}) == [
+        "t.toml: algorithm.profile = 'fast': unknown profile (known: default, paper)"
+    ]
+    assert errors_of({"algorithm": {"profile": 5}}) == [
+        "t.toml: algorithm.profile = 5: unknown profile (known: default, paper)"
+    ]
