@@ -87,7 +87,7 @@ PY
     grep -o 'aebd build: .*' "$log" | sed "s|^|setup: |" || true
     wheel=$(ls "$dist"/aebd-*.whl)
     "$venv/bin/python" -m pip uninstall -q -y aebd 2>/dev/null || true
-    "$venv/bin/python" -m pip install -q "${wheel}[sim,test,campaign]"
+    "$venv/bin/python" -m pip install -q "${wheel}[sim,test,campaign,view]"
     rm -rf "$dist"
     echo "$want" >"$stamp"
 }

@@ -71,6 +71,14 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
         "command, fault flags, FCW; docs/logs.md)",
     )
     parser.add_argument(
+        "--mcap",
+        type=Path,
+        metavar="FILE.mcap",
+        help="write the telemetry channels (cycle at 50 Hz and every state change, events, "
+        "tracks, rates) and the raw CAN frames to an MCAP file (Foxglove, PlotJuggler; "
+        "the 'view' extra; docs/see-it.md)",
+    )
+    parser.add_argument(
         "--compare",
         action="store_true",
         help="compare replayed AEB_BRAKE_CMD/AEB_STATUS with the logged ones",
@@ -136,7 +144,7 @@ def run(args: argparse.Namespace) -> int:
         return _error("; ".join(exc.errors))
     except ChannelMapError as exc:
         return _error(str(exc))
-    for option, target in (("--out", args.out), ("--trace", args.trace)):
+    for option, target in (("--out", args.out), ("--trace", args.trace), ("--mcap", args.mcap)):
         if target is not None and target.resolve() == args.file.resolve():
             return _error(f"{option} {target} is the log being replayed")
     clock: ClockMode | None = None if args.clock == "auto" else args.clock
@@ -153,6 +161,7 @@ def run(args: argparse.Namespace) -> int:
             trace=args.trace,
             vehicle=vehicle,
             channel_map=channel_map,
+            mcap=args.mcap,
         )
     except LogError as exc:
         return _error(str(exc))

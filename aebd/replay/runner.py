@@ -7,14 +7,21 @@ from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from itertools import chain
 from pathlib import Path
-from typing import TextIO
+from typing import Any, TextIO
 
 from aebd.codec import AebDatabase
 from aebd.config import AebdConfig
 from aebd.icd import AEBD_TX_IDS, SIM_CLOCK_ID
 from aebd.logs import LogError, LogFrame, LogReader, SyncWriter, open_log, open_writer
 from aebd.replay.compare import Comparator, Comparison
-from aebd.replay.engine import ClockMode, LogKind, Replay, ReplayStats, detect_log
+from aebd.replay.engine import (
+    ClockMode,
+    FrameSink,
+    LogKind,
+    Replay,
+    ReplayStats,
+    detect_log,
+)
 from aebd.replay.trace import TraceWriter
 from aebd.runtime.cycle import ControlCycle
 from aebd.runtime.vehicle_setup import is_icd, vehicle_stages
@@ -101,6 +108,34 @@ def _open_trace(
     return file, writer, writer.after_cycle
 
 
+def _open_mcap(
+    path: Path,
+    cycle: ControlCycle,
+    writer: FrameSink | None,
+    after_cycle: Callable[[float], None] | None,
+) -> tuple[Any, FrameSink, Callable[[float], None]]:
+    """``--mcap``: the recording, the frame sink that also records the raw frames, and the
+    per-cycle callback that also publishes (after the trace's, if any)."""
+    from aebd.telemetry.live import ReplayRecording  # the `view` extra
+    from aebd.telemetry.sinks import TelemetryError
+
+    try:
+        recording = ReplayRecording(path)
+    except TelemetryError as exc:
+        raise LogError(str(exc)) from None
+    cycle.observer = recording.tap
+    publish = recording.publisher.after_cycle
+    if after_cycle is None:
+        return recording, recording.frames(writer), publish
+    trace_row = after_cycle
+
+    def both(now_s: float) -> None:
+        trace_row(now_s)
+        publish(now_s)
+
+    return recording, recording.frames(writer), both
+
+
 def replay_file(
     path: Path,
     config: AebdConfig,
@@ -114,6 +149,7 @@ def replay_file(
     trace: Path | None = None,
     vehicle: VehicleProfile | None = None,
     channel_map: Mapping[str, str] | None = None,
+    mcap: Path | None = None,
 ) -> ReplayOutcome:
     """Replay ``path``; :class:`LogError` (one line) if the log is unusable.
 
@@ -123,7 +159,8 @@ def replay_file(
     A first streaming pass (:func:`detect_log`, which stops at the first AEB_BRAKE_CMD) finds
     the clock, unless given, and whether aebd recorded the log itself. ``out`` gets the fed
     input frames and the replayed outputs; ``trace`` one CSV row per cycle
-    (:mod:`aebd.replay.trace`).
+    (:mod:`aebd.replay.trace`); ``mcap`` the telemetry channels and the raw frames
+    (:mod:`aebd.telemetry`).
 
     ``vehicle``: a car profile (not ``icd``): the log's channels are its roles (the
     profile's default channel names, or ``channel_map`` role -> name), the car's frames go
@@ -157,13 +194,17 @@ def replay_file(
     cycle = ControlCycle(config, db, stages=stages)
     trace_file, trace_writer, after_cycle = _open_trace(trace, cycle)
     writer = SyncWriter(open_writer(out)) if out is not None else None
+    frames_out: FrameSink | None = writer
+    recording = None
+    if mcap is not None:
+        recording, frames_out, after_cycle = _open_mcap(mcap, cycle, writer, after_cycle)
     engine = Replay(
         db,
         cycle,
         clock or kind.clock,
         status_period_cycles=config.runtime.status_period_cycles,
         period_s=config.controller.algorithm.control_period_s,
-        out=writer,
+        out=frames_out,
         comparator=comparator,
         aebd_side=kind.aebd_side,
         after_cycle=after_cycle,
@@ -175,6 +216,11 @@ def replay_file(
     except OSError as exc:  # reading errors are LogError already: this is --out or --trace
         raise LogError(f"{out or trace}: write error: {exc.strerror or exc}") from None
     finally:
+        if recording is not None:
+            try:
+                recording.close()
+            except OSError as exc:
+                raise LogError(f"{mcap}: write error: {exc.strerror or exc}") from None
         if writer is not None:
             try:
                 writer.close()

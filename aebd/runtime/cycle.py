@@ -128,6 +128,8 @@ class ControlCycle:
         self._overruns = 0
         self._events: deque[CycleEvent] = deque(maxlen=MAX_PENDING_EVENTS)
         self._cycles = self._frames_in = self._tx = self._core_errors = 0
+        #: called as ``observer(now_s, cycle)`` after every cycle (telemetry; None: nothing)
+        self.observer: Callable[[float, ControlCycle], None] | None = None
 
     @property
     def config(self) -> AebdConfig:
@@ -210,6 +212,8 @@ class ControlCycle:
             if status is not None:
                 frames.append(status)
         self._tx += len(frames)
+        if self.observer is not None:
+            self.observer(now_s, self)
         return frames
 
     def _note_changes(self, now_s: float, out: Outputs, flags: int) -> None:

@@ -141,6 +141,11 @@ class VehicleInputStage:
         self._sample: tuple[float, float, float, float, bool] = (0.0, 0.0, 0.0, _NAN, False)
 
     @property
+    def selector_state(self) -> TrackSelectorState:
+        """The track selector's state after the last scan (telemetry reads it)."""
+        return self._selector
+
+    @property
     def implausible_reason(self) -> str | None:
         return self._plausibility.reason
 
