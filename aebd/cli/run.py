@@ -59,6 +59,19 @@ def add_subparser(subparsers: Any) -> None:
         "profile sends nothing without --transmit); --no-transmit: shadow mode, listen "
         "only: run the whole loop, send nothing, record with --log what would have been sent",
     )
+    p.add_argument(
+        "--telemetry",
+        metavar="[HOST:]PORT",
+        help="serve live telemetry over the Foxglove WebSocket protocol (Foxglove, "
+        "PlotJuggler, aebd monitor; read only; host 127.0.0.1 unless given; the 'view' "
+        "extra; docs/see-it.md)",
+    )
+    p.add_argument(
+        "--record-mcap",
+        type=Path,
+        metavar="FILE.mcap",
+        help="record the telemetry channels and the raw CAN frames to an MCAP file",
+    )
     p.set_defaults(func=_run)
 
 
@@ -80,5 +93,7 @@ def _run(args: argparse.Namespace) -> int:
         transmit=args.transmit,
         vehicle=args.vehicle,
         channel_map=tuple(args.channel_map),
+        telemetry=args.telemetry,
+        record_mcap=args.record_mcap,
     )
     return run_daemon(opts)

@@ -65,6 +65,9 @@ class RunOptions:
     vehicle: str | None = None
     #: ``ROLE=CHANNEL`` for a profile's channel roles
     channel_map: tuple[str, ...] = ()
+    #: ``[HOST:]PORT`` of the live telemetry server, an MCAP file to record (aebd.telemetry)
+    telemetry: str | None = None
+    record_mcap: Path | None = None
 
 
 def load_effective_config(opts: RunOptions) -> AebdConfig:
@@ -158,6 +161,11 @@ def run_daemon(opts: RunOptions, stop: StopFlag | None = None) -> int:
         except ConfigError as err:
             log.error("%s", err.errors[0])
             return EXIT_USAGE
+    telemetry = _open_telemetry(opts)
+    if telemetry is False:
+        if recorder is not None:
+            recorder.close()
+        return EXIT_USAGE
     try:
         if car is None:
             stages = None
@@ -181,9 +189,14 @@ def run_daemon(opts: RunOptions, stop: StopFlag | None = None) -> int:
         log.error("%s", err)
         if recorder is not None:
             recorder.close()
+        if telemetry is not None:
+            telemetry.close()
         return EXIT_BUS if isinstance(err, BusOpenError) else EXIT_USAGE
     stop = stop or StopFlag()
     cycle = ControlCycle(config, db, stages=stages)
+    if telemetry is not None:
+        recorder = telemetry.attach(cycle, recorder)
+        log.info("%s", telemetry.describe())
     reloader = _Reloader(opts, cycle)
     _install_signals(stop, reloader.request)
     echo = EchoFilter(bus_echoes(bus_cfg.interface, dict(bus_cfg.bus_args)))
@@ -217,6 +230,8 @@ def run_daemon(opts: RunOptions, stop: StopFlag | None = None) -> int:
     finally:
         notifier.stopping("shutting down")
         counters = cycle.counters()
+        if telemetry is not None:
+            telemetry.close()  # the tap is the recorder's second half: close it first
         if recorder is not None:
             recorder.close()
             if getattr(recorder, "dropped", 0):
@@ -232,6 +247,21 @@ def run_daemon(opts: RunOptions, stop: StopFlag | None = None) -> int:
         counters.frames_in,
     )
     return EXIT_OK
+
+
+def _open_telemetry(opts: RunOptions) -> Any:
+    """``--telemetry`` / ``--record-mcap``: None (neither), False (an error, logged in
+    one line), else the :class:`aebd.telemetry.live.Telemetry` (the `view` extra)."""
+    if opts.telemetry is None and opts.record_mcap is None:
+        return None
+    from aebd.telemetry.live import Telemetry
+    from aebd.telemetry.sinks import TelemetryError
+
+    try:
+        return Telemetry(opts.telemetry, opts.record_mcap)
+    except TelemetryError as err:
+        log.error("%s", err)
+        return False
 
 
 def _vehicle(opts: RunOptions, channel: str) -> tuple[VehicleProfile | None, dict[str, str]]:
