@@ -42,6 +42,7 @@ class ClosedLoopResult:
     plot_path: Path | None
     daemon_log: Path
     daemon_tail: str = ""
+    mcap_path: Path | None = None
 
 
 def read_aebd_config(path: Path | None) -> dict[str, Any]:
@@ -67,11 +68,13 @@ def run_closed_loop(
     tag: str = "",
     vehicle: VehicleProfile | None = None,
     vehicle_arg: str | None = None,
+    mcap: Path | None = None,
 ) -> ClosedLoopResult:
     """``vehicle``: a car profile; aebd is spawned with ``--vehicle vehicle_arg`` (the name
     or file it was read from; default its name), ``--transmit`` and one ``--channel-map``
     per role, on one bus per role. A scenario fault the car cannot carry is a
-    :class:`VehicleFaultError` before anything is spawned."""
+    :class:`VehicleFaultError` before anything is spawned. ``mcap``: aebd records with
+    ``--record-mcap``, merged with the plant's truth into this file (hil_sim.mcap_out)."""
     codec: ProfileCodec | None = None
     spec: BusSpec | VehicleBusSpec
     if vehicle is not None:
@@ -91,6 +94,7 @@ def run_closed_loop(
         stem += f"-{vehicle.name}"
     doc = merged_config(aebd_config or {}, scenario.aebd_config_doc())
     daemon_log = out_dir / f"{stem}.aebd.log"
+    aebd_mcap = out_dir / f"{stem}.aebd.mcap" if mcap is not None else None
     daemon = Daemon(
         spec,
         "bus" if mode == "lockstep" else "monotonic",
@@ -98,6 +102,7 @@ def run_closed_loop(
         doc or None,
         out_dir / f"{stem}.aebd.toml",
         vehicle=(vehicle_arg or vehicle.name) if vehicle is not None else None,
+        extra=("--record-mcap", str(aebd_mcap)) if aebd_mcap is not None else (),
     )
     result: RunResult | None = None
     try:
@@ -142,4 +147,24 @@ def run_closed_loop(
             plot_path = out_dir / f"{stem}.png"
             plot_run(result.sim, result.log, plot_path)
     tail = daemon.tail(5) if result is None or result.log.error else ""
-    return ClosedLoopResult(result, spec, why, problem, report_path, plot_path, daemon_log, tail)
+    mcap_path = None
+    if mcap is not None and aebd_mcap is not None and result is not None:
+        _write_mcap(mcap, aebd_mcap, result)
+        mcap_path = mcap
+    return ClosedLoopResult(
+        result, spec, why, problem, report_path, plot_path, daemon_log, tail, mcap_path
+    )
+
+
+def _write_mcap(path: Path, aebd_mcap: Path, result: RunResult) -> None:
+    """aebd's recording and the plant's truth in one file; aebd's own file removed."""
+    from aebd.telemetry.sinks import TelemetryError
+    from hil_sim.mcap_out import recorded_messages, truth_messages, write_mcap
+
+    try:
+        recorded = recorded_messages(aebd_mcap) if aebd_mcap.exists() else iter(())
+        write_mcap(path, recorded, truth_messages(result.sim.trace))
+    except TelemetryError as e:
+        raise ClosedLoopError(str(e)) from None
+    finally:
+        aebd_mcap.unlink(missing_ok=True)

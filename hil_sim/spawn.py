@@ -74,12 +74,13 @@ class Daemon:
         config_doc: dict[str, Any] | None = None,
         config_path: Path | None = None,
         vehicle: str | None = None,
+        extra: tuple[str, ...] = (),
     ) -> None:
         """``config_doc`` is written to ``config_path`` (kept: what the daemon ran with), or
         to a temporary file removed by :meth:`stop`. ``vehicle``: a car profile (name or
-        file) and ``bus`` its channels."""
+        file) and ``bus`` its channels. ``extra``: more ``aebd run`` arguments."""
         self.log_path = log_path
-        cmd = [*AEBD_COMMAND, "run", *aebd_run_args(bus, clock, vehicle)]
+        cmd = [*AEBD_COMMAND, "run", *aebd_run_args(bus, clock, vehicle), *extra]
         self._cfg_path: Path | None = None
         if config_doc:
             if config_path is None:

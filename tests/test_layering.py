@@ -113,8 +113,13 @@ CONTROLLER = (
     "aebd.cli",
 )
 #: What hil_sim may import of aebd: the contract, the codec, the vehicle profiles, the shared
-#: physics, the logs, bus opening and real-time pacing.
+#: physics, the logs, bus opening and real-time pacing, the telemetry channels' schemas,
+#: their file and server sinks and the stream's client.
 HIL_SIM_MAY_USE = (
+    "aebd.telemetry.schemas",
+    "aebd.telemetry.extra",
+    "aebd.telemetry.sinks",
+    "aebd.telemetry.client",
     "aebd.icd",
     "aebd.codec",
     "aebd.vehicles",

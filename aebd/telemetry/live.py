@@ -6,9 +6,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Final
 
-from aebd.telemetry import missing_view
+from aebd.telemetry.extra import missing_view
 from aebd.telemetry.publisher import Publisher
-from aebd.telemetry.records import LIVE_TOPICS
+from aebd.telemetry.schemas import LIVE_TOPICS
 from aebd.telemetry.sinks import FoxgloveSink, McapSink, Sink, TelemetryError
 from aebd.telemetry.tap import DEFAULT_QUEUE_LEN, TelemetryTap
 

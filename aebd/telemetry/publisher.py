@@ -16,17 +16,19 @@ from collections.abc import Iterator, Sequence
 from typing import Any, Final
 
 from aebd.telemetry.records import (
+    can_message,
+    cycle_message,
+    event_messages,
+    rates_message,
+    tracks_message,
+)
+from aebd.telemetry.schemas import (
     CAN_TOPIC,
     CYCLE_TOPIC,
     EVENTS_TOPIC,
     RATES_TOPIC,
     TRACKS_TOPIC,
-    can_message,
-    cycle_message,
-    event_messages,
     log_time_ns,
-    rates_message,
-    tracks_message,
 )
 from aebd.telemetry.sinks import Sink
 from aebd.telemetry.tap import Record, TelemetryTap

@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 from typing import Any, BinaryIO, Protocol
 
-from aebd.telemetry.records import CAN_TOPIC, SCHEMAS
+from aebd.telemetry.schemas import CAN_TOPIC, SCHEMAS
 
 
 class TelemetryError(Exception):

@@ -7,6 +7,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from aebd.telemetry.extra import missing_view
 from aebd.vehicles.codec import ProfileCodec
 from hil_sim.cli.common import (
     EXIT_FAIL,
@@ -50,6 +51,13 @@ def add_subparser(sub: Any) -> None:
         help="where the report, figure and aebd log go (default hil_sim_out)",
     )
     add_vehicle_argument(p)
+    p.add_argument(
+        "--mcap",
+        type=Path,
+        metavar="FILE.mcap",
+        help="one MCAP file of the run: aebd's telemetry channels and raw frames (aebd run "
+        "--record-mcap) and the plant's truth (the 'view' extra; docs/see-it.md)",
+    )
     p.add_argument("--no-plot", action="store_true", help="skip the figure")
     p.add_argument(
         "--realtime",
@@ -71,6 +79,10 @@ def _run(args: argparse.Namespace) -> int:
     except (ScenarioError, ClosedLoopError, VehicleArgError, VehicleFaultError) as e:
         err(str(e))
         return EXIT_USAGE
+    missing = missing_view("mcap", "--mcap") if args.mcap is not None else None
+    if missing:
+        err(missing)
+        return EXIT_USAGE
     opts = LockstepOptions(args.timeout, args.retries, args.startup_timeout)
     try:
         res = run_closed_loop(
@@ -82,6 +94,7 @@ def _run(args: argparse.Namespace) -> int:
             mode="realtime" if args.realtime else "lockstep",
             vehicle=vehicle,
             vehicle_arg=vehicle_arg,
+            mcap=args.mcap,
         )
     except ClosedLoopError as e:
         err(str(e))
@@ -106,4 +119,6 @@ def _run(args: argparse.Namespace) -> int:
         err(res.daemon_problem)
         code = EXIT_FAIL
     print_outputs(res.report_path, res.plot_path)
+    if res.mcap_path is not None:
+        print(f"mcap: {res.mcap_path}")
     return code

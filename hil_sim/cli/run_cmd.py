@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -11,6 +12,7 @@ import can
 
 from aebd.logs import LogError, open_recorder
 from aebd.runtime.bus import BusArgError, BusOpenError, add_bus_arguments, open_bus, parse_bus_args
+from aebd.telemetry.extra import missing_view
 from aebd.vehicles.channels import ChannelMapError
 from aebd.vehicles.codec import ProfileCodec
 from hil_sim.car_channels import Channels, command_role, open_channels, parse_channel_map
@@ -80,6 +82,13 @@ def add_subparser(sub: Any) -> None:
         metavar="FILE",
         help="record every frame sent and received (.log candump, .asc, .blf)",
     )
+    p.add_argument(
+        "--mcap",
+        type=Path,
+        metavar="FILE.mcap",
+        help="write the plant's truth (50 Hz) and the frames sent and received to an MCAP "
+        "file (record aebd's side with 'aebd run --record-mcap'; the 'view' extra)",
+    )
     add_timing_arguments(p)
     p.set_defaults(func=_run)
 
@@ -98,6 +107,10 @@ def _run(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     if not args.interface:
         err("no CAN interface given (use --interface and --channel)")
+        return EXIT_USAGE
+    missing = missing_view("mcap", "--mcap") if args.mcap is not None else None
+    if missing:
+        err(missing)
         return EXIT_USAGE
     codec: ProfileCodec | None = None
     bus: can.BusABC | Channels
@@ -128,11 +141,29 @@ def _run(args: argparse.Namespace) -> int:
     except BusOpenError as e:
         err(str(e))
         return EXIT_FAIL
+    log_path = args.log
+    with tempfile.TemporaryDirectory(prefix="hil_sim-") as tmp:
+        if log_path is None and args.mcap is not None:
+            log_path = Path(tmp) / "frames.asc"  # .asc: with each frame's direction
+        code = _run_recorded(args, scenario, vehicle, codec, bus, bus_name, log_path, rec_channel)
+    return code
+
+
+def _run_recorded(
+    args: argparse.Namespace,
+    scenario: Any,
+    vehicle: Any,
+    codec: ProfileCodec | None,
+    bus: Any,
+    bus_name: str,
+    log_path: Path | None,
+    rec_channel: str,
+) -> int:
     recorder = None
     try:
-        if args.log is not None:
+        if log_path is not None:
             try:
-                recorder = open_recorder(args.log, rec_channel)
+                recorder = open_recorder(log_path, rec_channel)
             except LogError as e:
                 err(str(e))
                 return EXIT_USAGE
@@ -166,4 +197,14 @@ def _run(args: argparse.Namespace) -> int:
         err(f"cannot write output: {e.strerror or e}: {e.filename or ''}")
         return EXIT_FAIL
     print_outputs(args.report, args.plot)
+    if args.mcap is not None and log_path is not None:
+        from aebd.telemetry.sinks import TelemetryError
+        from hil_sim.mcap_out import log_frames, truth_messages, write_mcap
+
+        try:
+            write_mcap(args.mcap, log_frames(log_path), truth_messages(result.sim.trace))
+        except TelemetryError as e:
+            err(str(e))
+            return EXIT_FAIL
+        print(f"mcap: {args.mcap}")
     return expectations_code(rep)

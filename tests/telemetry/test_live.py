@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from aebd.telemetry.records import CYCLE_TOPIC, RATES_TOPIC
+from aebd.telemetry.schemas import CYCLE_TOPIC, RATES_TOPIC
 from tests.telemetry.live_daemon import LiveDaemon, client_process
 
 pytest.importorskip("foxglove")

@@ -14,7 +14,7 @@ from aebd.cli import main as aebd_main
 from aebd.codec import load_database
 from aebd.config import AebdConfig
 from aebd.replay.runner import replay_file
-from aebd.telemetry.records import (
+from aebd.telemetry.schemas import (
     CAN_TOPIC,
     CYCLE_TOPIC,
     EVENTS_TOPIC,
