@@ -26,28 +26,32 @@ TRUTH_PERIOD_US: Final = 20_000
 Message = tuple[int, str, tuple[str, bytes] | None, bytes]
 
 
+def truth_message(trace: Trace, i: int) -> bytes:
+    """Row ``i`` of the trace as a truth message (ego, lead, gap, pressures)."""
+    ego = trace.ego_speed_mps[i]
+    lead = trace.lead_speed_mps[i]
+    msg = {
+        "t_s": trace.t_s[i],
+        "ego_speed_mps": ego,
+        "ego_accel_mps2": trace.ego_accel_mps2[i],
+        "lead_speed_mps": lead,
+        "gap_m": trace.gap_m[i],
+        "rel_speed_mps": lead - ego,
+        "lead_visible": bool(trace.lead_visible[i]),
+        "pressure_mpa": trace.pressure_mpa[i],
+        "pressure_cmd_mpa": trace.pressure_cmd_mpa[i],
+    }
+    return json.dumps(msg).encode()
+
+
 def truth_messages(trace: Trace) -> Iterator[Message]:
-    """The truth channel: 50 Hz of the trace (ego, lead, gap, pressures)."""
+    """The truth channel: 50 Hz of the trace."""
     last = -1
     for i, t_s in enumerate(trace.t_s):
         k = round(t_s * 1e6) // TRUTH_PERIOD_US
-        if k == last:
-            continue
-        last = k
-        ego = trace.ego_speed_mps[i]
-        lead = trace.lead_speed_mps[i]
-        msg = {
-            "t_s": t_s,
-            "ego_speed_mps": ego,
-            "ego_accel_mps2": trace.ego_accel_mps2[i],
-            "lead_speed_mps": lead,
-            "gap_m": trace.gap_m[i],
-            "rel_speed_mps": lead - ego,
-            "lead_visible": bool(trace.lead_visible[i]),
-            "pressure_mpa": trace.pressure_mpa[i],
-            "pressure_cmd_mpa": trace.pressure_cmd_mpa[i],
-        }
-        yield log_time_ns(t_s), TRUTH_TOPIC, None, json.dumps(msg).encode()
+        if k != last:
+            last = k
+            yield log_time_ns(t_s), TRUTH_TOPIC, None, truth_message(trace, i)
 
 
 def recorded_messages(path: Path) -> Iterator[Message]:

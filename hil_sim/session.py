@@ -48,15 +48,19 @@ def run_scenario(
     controller_alive: Callable[[], bool] | None = None,
     vehicle: VehicleProfile | None = None,
     codec: ProfileCodec | None = None,
+    on_start: Callable[[Simulation], None] | None = None,
 ) -> RunResult:
     """One run; with ``vehicle`` (a car profile, ``bus`` the :class:`Channels` of its
-    roles) the car's own frames on its channels and the plant on the car's parameters."""
+    roles) the car's own frames on its channels and the plant on the car's parameters.
+    ``on_start(sim)``: the simulation, before the first tick (a live truth feed)."""
     car: CarLink | None = None
     if vehicle is not None:
         sim = Simulation(vehicle_scenario(scenario, vehicle), db)
         car = CarLink(sim, vehicle, codec if codec is not None else ProfileCodec(vehicle))
     else:
         sim = Simulation(scenario, db)
+    if on_start is not None:
+        on_start(sim)
     late = 0
     if mode == "lockstep":
         log = run_lockstep(

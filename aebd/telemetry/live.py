@@ -9,28 +9,11 @@ from typing import Any, Final
 from aebd.telemetry.extra import missing_view
 from aebd.telemetry.publisher import Publisher
 from aebd.telemetry.schemas import LIVE_TOPICS
-from aebd.telemetry.sinks import FoxgloveSink, McapSink, Sink, TelemetryError
+from aebd.telemetry.sinks import FoxgloveSink, McapSink, Sink, TelemetryError, parse_endpoint
 from aebd.telemetry.tap import DEFAULT_QUEUE_LEN, TelemetryTap
-
-DEFAULT_HOST: Final = "127.0.0.1"
 
 #: A recording's queue: deeper than the live one (raw frames of a busy bus for 4 s).
 RECORDING_QUEUE_LEN: Final = 65536
-
-
-def parse_endpoint(text: str) -> tuple[str, int]:
-    """``PORT`` or ``HOST:PORT`` (host default 127.0.0.1); TelemetryError if malformed."""
-    host, sep, port = text.rpartition(":")
-    if not sep:
-        host = DEFAULT_HOST
-    host = host.strip("[]") or DEFAULT_HOST
-    try:
-        number = int(port)
-    except ValueError:
-        number = -1
-    if not 0 <= number <= 65535:
-        raise TelemetryError(f"--telemetry {text}: expected [HOST:]PORT with PORT 0..65535")
-    return host, number
 
 
 class Telemetry:

@@ -6,13 +6,30 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any, BinaryIO, Protocol
+from typing import Any, BinaryIO, Final, Protocol
 
 from aebd.telemetry.schemas import CAN_TOPIC, SCHEMAS
+
+DEFAULT_HOST: Final = "127.0.0.1"
 
 
 class TelemetryError(Exception):
     """One line: a sink that cannot be opened (file, port, missing library)."""
+
+
+def parse_endpoint(text: str) -> tuple[str, int]:
+    """``PORT`` or ``HOST:PORT`` (host default 127.0.0.1); TelemetryError if malformed."""
+    host, sep, port = text.rpartition(":")
+    if not sep:
+        host = DEFAULT_HOST
+    host = host.strip("[]") or DEFAULT_HOST
+    try:
+        number = int(port)
+    except ValueError:
+        number = -1
+    if not 0 <= number <= 65535:
+        raise TelemetryError(f"--telemetry {text}: expected [HOST:]PORT with PORT 0..65535")
+    return host, number
 
 
 class Sink(Protocol):

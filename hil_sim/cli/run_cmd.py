@@ -89,6 +89,12 @@ def add_subparser(sub: Any) -> None:
         help="write the plant's truth (50 Hz) and the frames sent and received to an MCAP "
         "file (record aebd's side with 'aebd run --record-mcap'; the 'view' extra)",
     )
+    p.add_argument(
+        "--telemetry",
+        metavar="[HOST:]PORT",
+        help="serve the plant's truth live over the Foxglove WebSocket protocol "
+        "(/hil_sim/truth, 50 Hz; beside 'aebd run --telemetry'; the 'view' extra)",
+    )
     add_timing_arguments(p)
     p.set_defaults(func=_run)
 
@@ -108,10 +114,14 @@ def _run(args: argparse.Namespace) -> int:
     if not args.interface:
         err("no CAN interface given (use --interface and --channel)")
         return EXIT_USAGE
-    missing = missing_view("mcap", "--mcap") if args.mcap is not None else None
-    if missing:
-        err(missing)
-        return EXIT_USAGE
+    for option, feature, given in (
+        ("--mcap", "mcap", args.mcap),
+        ("--telemetry", "telemetry", args.telemetry),
+    ):
+        missing = missing_view(feature, option) if given is not None else None
+        if missing:
+            err(missing)
+            return EXIT_USAGE
     codec: ProfileCodec | None = None
     bus: can.BusABC | Channels
     if vehicle is not None:
@@ -149,6 +159,20 @@ def _run(args: argparse.Namespace) -> int:
     return code
 
 
+def _truth_feed(endpoint: str) -> Any:
+    """The live truth server (None: it could not start; said in one line)."""
+    from aebd.telemetry.sinks import TelemetryError
+    from hil_sim.live_truth import TruthFeed
+
+    try:
+        feed = TruthFeed(endpoint)
+    except TelemetryError as e:
+        err(str(e))
+        return None
+    print(f"telemetry: truth on ws://{feed.server.host}:{feed.server.port}", flush=True)
+    return feed
+
+
 def _run_recorded(
     args: argparse.Namespace,
     scenario: Any,
@@ -160,7 +184,12 @@ def _run_recorded(
     rec_channel: str,
 ) -> int:
     recorder = None
+    feed = None
     try:
+        if args.telemetry is not None:
+            feed = _truth_feed(args.telemetry)
+            if feed is None:
+                return EXIT_USAGE
         if log_path is not None:
             try:
                 recorder = open_recorder(log_path, rec_channel)
@@ -177,8 +206,12 @@ def _run_recorded(
             options=opts,
             vehicle=vehicle,
             codec=codec,
+            on_start=feed.on_start if feed is not None else None,
+            progress=feed.progress if feed is not None else None,
         )
     finally:
+        if feed is not None:
+            feed.close()
         if recorder is not None:
             recorder.close()
         bus.shutdown()

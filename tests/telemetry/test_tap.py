@@ -12,10 +12,10 @@ import pytest
 from aebd.core.types import Outputs
 from aebd.icd import AebMode, AebState
 from aebd.telemetry import missing_view
-from aebd.telemetry.live import Telemetry, parse_endpoint
+from aebd.telemetry.live import Telemetry
 from aebd.telemetry.publisher import Publisher
 from aebd.telemetry.schemas import CYCLE_TOPIC, EVENTS_TOPIC, RATES_TOPIC
-from aebd.telemetry.sinks import TelemetryError
+from aebd.telemetry.sinks import TelemetryError, parse_endpoint
 from aebd.telemetry.tap import TelemetryTap
 from tests.runtime.test_cycle import inputs as make_inputs
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import pytest
@@ -16,6 +17,19 @@ from tests.closed_loop.test_processes import SHORT, _bus_args
 from tests.telemetry.mcap_read import read_mcap
 
 pytest.importorskip("mcap")
+
+
+def _read_truth(url: str, into: list[tuple[int, dict[str, float]]]) -> None:
+    from aebd.telemetry.client import TelemetryClient
+
+    client = TelemetryClient(url, [TRUTH_TOPIC])
+    try:
+        for _, t_ns, msg in client.messages(timeout_s=30.0):
+            into.append((t_ns, msg))
+    except TimeoutError:
+        pass
+    finally:
+        client.close()
 
 
 @pytest.mark.slow
@@ -33,24 +47,39 @@ def test_both_sides_record_their_mcap(tmp_path: Path) -> None:
         stderr=subprocess.PIPE,
         text=True,
     )
+    live: list[tuple[int, dict[str, float]]] = []
     try:
-        sim = subprocess.run(
+        sim = subprocess.Popen(
             [
                 *(sys.executable, "-P", "-m", "hil_sim", "run", "--scenario", str(scenario)),
                 *(*bus, "--lockstep", "--mcap", str(truth), "--startup-timeout", "30"),
+                *("--telemetry", "127.0.0.1:0"),
             ],
-            capture_output=True,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
             text=True,
-            timeout=300,
         )
+        assert sim.stdout is not None
+        first = sim.stdout.readline()
+        assert first.startswith("telemetry: truth on ws://"), first
+        reader = threading.Thread(target=_read_truth, args=(first.split()[-1], live))
+        reader.start()
+        out = first + sim.stdout.read()
+        sim.wait(300)
+        reader.join(30)
     finally:
         daemon.send_signal(signal.SIGTERM)
         _, err = daemon.communicate(timeout=30)
-    assert sim.returncode in (0, 3), sim.stdout + sim.stderr
+    assert sim.returncode in (0, 3), out
     assert daemon.returncode == 0, err
     assert f"MCAP to {belief}" in err
     sim_side = read_mcap(truth)[0]
     assert len(sim_side[TRUTH_TOPIC]) == 150  # 3 s at 50 Hz
+    # the live truth: the file's messages at the same times (a client may join late)
+    recorded = dict(sim_side[TRUTH_TOPIC])
+    assert len(live) >= 10
+    for t_ns, msg in live:
+        assert recorded[t_ns] == msg
     sent = [m for _, m in sim_side[CAN_TOPIC] if m["dir"] == "tx"]
     got = [m for _, m in sim_side[CAN_TOPIC] if m["dir"] == "rx"]
     assert {m["id"] for m in sent} >= {0x120, 0x130, 0x140, SIM_CLOCK_ID}  # sensors and SIM_CLOCK
