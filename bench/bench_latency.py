@@ -1,36 +1,55 @@
-"""End-to-end latency: RADAR_LEAD sent by another process -> the AEB_BRAKE_CMD computed from it.
+"""End-to-end latency: a radar sample sent by another process -> the command computed from it.
 
-Starts ``aebd run`` (monotonic clock) as a subprocess on a private udp_multicast group
-(hop_limit 0) with AEB_STATUS on every cycle, and plays the sensors from this process at
-500 Hz: wheels and ego motion consistent at 20 m/s, a lead 2 m/s slower. Every 20-40 ms
-(sent at once, off the sensor grid, so at a random phase against the daemon's loop) the
-lead's gap steps between 20 m and 40 m, so
-TTC* steps between 10 s and 20 s (STANDBY either way). The latency of a probe is from the
-send of the first RADAR_LEAD with the new gap to the arrival of the AEB_BRAKE_CMD of the
-cycle whose AEB_STATUS first shows the new TTC* (the command precedes the status in a
-cycle). Both instants are taken here, on one clock.
+Starts ``aebd run`` (monotonic clock) as a subprocess on private udp_multicast groups
+(hop_limit 0) with AEB_STATUS on every cycle, and plays the car's sensors from this process
+at their periods, on a consistent lead 2 m/s slower than the ego at 20 m/s:
 
-    .venv/bin/python bench/bench_latency.py [--seconds 20] [--daemon-fifo PRIO] [--fifo PRIO]
+* ``--path icd`` (the ICD bus): RADAR_LEAD, wheels and ego motion at 500 Hz. Every 20-40 ms
+  (sent at once, off the 2 ms grid, so at a random phase against the daemon's loop) the
+  probe moves the lead's gap between 20.0 and 20.8 m, a step the lead-consistency check
+  accepts (its gap tolerance is 1 m): TTC* moves between 10.0 and 10.4 s. The latency of
+  a probe is from the send of its RADAR_LEAD to the arrival of the AEB_BRAKE_CMD of the
+  cycle whose AEB_STATUS first shows the new TTC* (the command precedes the status).
+* ``--path toyota`` (the RAV4 profile, ``--transmit``): its powertrain messages, and a scan
+  of the 16 TRACK_A slots every 40-60 ms (at a random phase), the lead in slot 0; every
+  third scan is a probe that moves the gap between 20.0 and 20.8 m. The latency is from the
+  send of the scan's last TRACK_A to the arrival of the command of the cycle whose
+  AEB_STATUS first shows TTC* moved by more than 0.25 s.
 
-Target: p99 <= 2.5 ms (one 2 ms period of waiting for the next cycle, plus compute and
-transport). What it would take to get below 0.5 ms: run the cycle on the radar frame's
-arrival (event-driven: block in recv/select with the deadline as timeout instead of
-sleeping, and run as soon as RADAR_LEAD is in) which removes the 0-2 ms wait for the next
-tick; SCHED_FIFO and mlock for the daemon (no preemption, no page faults); busy-polling
-the socket instead of sleeping (a core per daemon); socketcan instead of UDP multicast +
-msgpack; and a compiled codec/step (the Python cycle itself is ~50-100 us).
+Both instants are taken here, on one clock. Where the tail goes: each probe slower than
+``--slow-ms`` is put down to this process (its loop did not run for more than 0.5 ms
+around the probe: preempted or paused, so its time stamps are late), to the daemon's loop
+(the commands, one per cycle, stopped for more than 3 ms around it) or otherwise to the
+transport and the daemon's wake-up (the rest). The daemon's cycle gaps (between the commands'
+arrivals) and the machine's own tails are printed beside the figures: a fixed piece of
+arithmetic timed 20,000 times (``tools.timing.machine_tail``) and how late a 0.5 ms sleep
+wakes (2,000 times), which is what a blocked daemon waits for. This process runs with its
+garbage collector frozen, so that its own collections are not in the figures.
+
+    .venv/bin/python bench/bench_latency.py [--path icd|toyota] [--seconds 20]
+        [--trigger tick|radar] [--daemon-fifo PRIO] [--fifo PRIO] [--busy]
+
+``--busy``: a second process spins on the other core for the run (the acceptance's "other
+core busy"). Targets (issue 28): ICD p99 <= 0.5 ms without SCHED_FIFO on an otherwise idle
+machine, <= 1.0 ms with the other core busy; Toyota scan end -> command p99 <= 0.7 ms.
 """
 
 from __future__ import annotations
 
 import argparse
+import bisect
+import gc
+import itertools
 import os
 import random
 import signal
 import statistics
 import subprocess
+import sys
 import tempfile
 import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 
 import can
 
@@ -47,20 +66,329 @@ from aebd.codec import (
     decode,
     load_database,
 )
+from aebd.icd import STATUS_ID
 from aebd.runtime.rt_setup import set_fifo_priority
+from tools.timing import machine_tail
 from tools.udp_daemon import aebd_run_argv, random_group
 
 R_M = 0.353
 PERIOD_NS = 2_000_000
+TOYOTA = "toyota_rav4_2017"
+GAPS_M = (20.0, 20.8)
+REL_SPEED_MPS = -2.0
+#: this process's loop not running for longer than this is a stall of its own (ns)
+BENCH_STALL_NS = 500_000
+#: commands (one per daemon cycle) further apart than this: the daemon's loop stalled (ns)
+DAEMON_GAP_NS = 3_000_000
 
 
-def pct(sorted_vals: list[float], q: float) -> float:
+def pct(sorted_vals: Sequence[float], q: float) -> float:
     return sorted_vals[min(len(sorted_vals) - 1, round(q * (len(sorted_vals) - 1)))]
+
+
+def wake_tail(n: int = 2000, sleep_s: float = 0.0005) -> str:
+    """How late ``time.sleep(sleep_s)`` returns, as one line."""
+    clock = time.monotonic_ns
+    late = []
+    for _ in range(n):
+        t0 = clock()
+        time.sleep(sleep_s)
+        late.append((clock() - t0) / 1e3 - sleep_s * 1e6)
+    late.sort()
+    return (
+        f"the machine's wake-up tail ({sleep_s * 1e3:g} ms sleep, {n} times): late by p50 "
+        f"{pct(late, 0.5):.0f} us, p99 {pct(late, 0.99):.0f} us, p99.9 {pct(late, 0.999):.0f} "
+        f"us, max {late[-1]:.0f} us"
+    )
+
+
+@dataclass(slots=True)
+class Probe:
+    sent_ns: int
+    before_ttc_s: float  # the status shown when the probe went out
+    want_ttc_s: float  # ICD: the TTC* the probe makes; nan: any move > 0.25 s (Toyota)
+
+
+@dataclass(slots=True)
+class Record:
+    """What the run saw: probe latencies, this loop's stalls, every command's arrival."""
+
+    latencies: list[tuple[int, int]] = field(default_factory=list)  # (sent, answered) ns
+    stalls: list[tuple[int, int]] = field(default_factory=list)
+    commands: list[int] = field(default_factory=list)
+    lost: int = 0
+
+
+class Icd:
+    """The ICD bus's sensors on one group."""
+
+    def __init__(self, daemon_cfg: str) -> None:
+        self.db = load_database()
+        self.enc = Encoder(self.db)
+        group, port = random_group()
+        self.bus = can.Bus(interface="udp_multicast", channel=group, port=port, hop_limit=0)
+        self.argv = aebd_run_argv(group, port, "--config", daemon_cfg, installed=True)
+        self.gap_i = 0
+        self.k = 0
+        self.name = "RADAR_LEAD -> AEB_BRAKE_CMD"
+
+    def buses(self) -> list[can.BusABC]:
+        return [self.bus]
+
+    def _send(self, msg: Message) -> None:
+        f = self.enc.encode(msg)
+        self.bus.send(
+            can.Message(arbitration_id=f.arbitration_id, data=f.data, is_extended_id=False)
+        )
+
+    def tick(self) -> None:
+        """The 2 ms sensor grid."""
+        k = self.k
+        self._send(RadarLead(True, GAPS_M[self.gap_i], REL_SPEED_MPS, 0.0))
+        self._send(WheelSpeeds(*(20.0 / R_M,) * 4))
+        self._send(EgoMotion(20.0, 0.0, 0.0, 0.0))
+        if k % 5 == 0:
+            self._send(Powertrain(50.0, 5.0))
+        if k % 10 == 0:
+            self._send(DriverInput(False, True))
+        self.k = k + 1
+
+    def probe_ready(self, now_ns: int) -> bool:
+        return True  # any moment: the probe is one RADAR_LEAD off the grid
+
+    def background(self, now_ns: int) -> None:
+        """Nothing off the 2 ms grid but the probes."""
+
+    def probe(self, clock: Callable[[], int]) -> tuple[int, float]:
+        """Send the probe; (its send instant, the TTC* it makes)."""
+        self.gap_i ^= 1
+        t = clock()
+        self._send(RadarLead(True, GAPS_M[self.gap_i], REL_SPEED_MPS, 0.0))
+        return t, GAPS_M[self.gap_i] / -REL_SPEED_MPS
+
+    def is_command(self, bus: can.BusABC, arbitration_id: int) -> bool:
+        return arbitration_id == 0x200
+
+    def close(self) -> None:
+        self.bus.shutdown()
+
+
+class Toyota:
+    """The RAV4 profile's powertrain messages and radar scans, one group per channel."""
+
+    def __init__(self, daemon_cfg: str) -> None:
+        from aebd.vehicles import load_profile
+        from aebd.vehicles.codec import ProfileCodec, TrackValues
+
+        self.db = load_database()
+        self._track_values = TrackValues
+        self.profile = load_profile(TOYOTA)
+        self.codec = ProfileCodec(self.profile)
+        group, port = random_group()
+        base = group.rsplit(".", 1)[0]
+        last = int(group.rsplit(".", 1)[1])
+        groups = {"powertrain": group, "radar": f"{base}.{(last % 250) + 1}"}
+        self.role_bus = {
+            role: can.Bus(interface="udp_multicast", channel=g, port=port, hop_limit=0)
+            for role, g in groups.items()
+        }
+        self.argv = [
+            sys.executable,
+            "-P",
+            "-m",
+            "aebd",
+            "run",
+            "--vehicle",
+            TOYOTA,
+            "--transmit",
+            "--interface",
+            "udp_multicast",
+            "--bus-arg",
+            f"port={port}",
+            *(a for role, g in groups.items() for a in ("--channel-map", f"{role}={g}")),
+            "--config",
+            daemon_cfg,
+        ]
+        rx = self.codec.received_messages()
+        self.own_ids = {(role, fid) for role, fid in rx}
+        self.tracks = self.profile.radar_tracks
+        assert self.tracks is not None
+        self.track_names = self.tracks.message_names()
+        self.periodic = [
+            (name, role, fid, max(1, round(self.profile.messages[name].period_s / 0.002)))
+            for (role, fid), name in sorted(rx.items(), key=lambda kv: kv[1])
+            if name not in self.track_names
+        ]
+        self.ids = {name: (role, fid) for (role, fid), name in rx.items()}
+        wheel = 20.0 / self.profile.params.rolling_radius_m
+        self.values: dict[str, float | bool] = {
+            "ego_speed_mps": 20.0,
+            "ego_accel_mps2": 0.0,
+            **{f"wheel_speed_{w}_radps": wheel for w in ("fl", "fr", "rl", "rr")},
+            "yaw_rate_radps": 0.0,
+            "steering_angle_rad": 0.0,
+            "brake_pressure_mpa": 0.0,
+            "brake_pedal": False,
+            "accel_pedal_pct": 5.0,
+            "drive_torque_nm": 50.0,
+            "aeb_switch_on": True,
+        }
+        self.gap_i = 0
+        self.k = 0
+        self.scans = 0
+        self.next_scan_ns = 0
+        self.name = "scan end (last TRACK_A) -> command"
+
+    def buses(self) -> list[can.BusABC]:
+        return list(self.role_bus.values())
+
+    def _send(self, name: str, track: object = None) -> None:
+        role, fid = self.ids[name]
+        data = self.codec.encode_sensor(name, self.values, track=track).data  # type: ignore[arg-type]
+        self.role_bus[role].send(can.Message(arbitration_id=fid, data=data, is_extended_id=False))
+
+    def tick(self) -> None:
+        k = self.k
+        for name, _role, _fid, every in self.periodic:
+            if k % every == 0:
+                self._send(name)
+        self.k = k + 1
+
+    def probe_ready(self, now_ns: int) -> bool:
+        """Every third scan is a probe (sent by :meth:`probe`)."""
+        return now_ns >= self.next_scan_ns and (self.scans + 1) % 3 == 0
+
+    def background(self, now_ns: int) -> None:
+        """The other scans, when due."""
+        if now_ns >= self.next_scan_ns and (self.scans + 1) % 3 != 0:
+            self._scan()
+
+    def _scan(self, clock: Callable[[], int] | None = None) -> int:
+        """Send one scan (slot 0: the lead); the instant before its last frame went out."""
+        tv = self._track_values
+        t_last = 0
+        for i, name in enumerate(self.track_names):
+            if clock is not None and i == len(self.track_names) - 1:
+                t_last = clock()
+            if i == 0:
+                self._send(name, tv(0, GAPS_M[self.gap_i], 0.0, REL_SPEED_MPS, True, False))
+            else:
+                self._send(name, tv(i, 0.0, 0.0, 0.0, False, False))
+        self.scans += 1
+        self.next_scan_ns = time.monotonic_ns() + random.randint(40_000_000, 60_000_000)
+        return t_last
+
+    def probe(self, clock: Callable[[], int]) -> tuple[int, float]:
+        self.gap_i ^= 1
+        return self._scan(clock), float("nan")
+
+    def is_command(self, bus: can.BusABC, arbitration_id: int) -> bool:
+        return (
+            bus is self.role_bus["powertrain"]
+            and arbitration_id != STATUS_ID
+            and (("powertrain", arbitration_id) not in self.own_ids)
+        )
+
+    def close(self) -> None:
+        for bus in self.role_bus.values():
+            bus.shutdown()
+
+
+def measure(path: Icd | Toyota, proc: subprocess.Popen[str], seconds: float) -> Record:
+    """Play the sensors and probes for ``seconds`` (after 2 s of settling)."""
+    clock = time.monotonic_ns
+    db = path.db
+    rec = Record()
+    buses = path.buses()
+    status_bus = buses[0]
+    probe: Probe | None = None
+    ttc_now = float("nan")
+    next_probe_ns = clock() + 2_000_000_000  # let the daemon start and settle
+    next_send_ns = clock()
+    last_cmd_ns: int | None = None
+    t_end = clock() + int((seconds + 2.0) * 1e9)
+    last_iter = clock()
+    while proc.poll() is None:
+        now = clock()
+        if now - last_iter > BENCH_STALL_NS:
+            rec.stalls.append((last_iter, now))
+        last_iter = now
+        if now >= t_end:
+            break
+        if probe is None and now >= next_probe_ns and path.probe_ready(now):
+            sent, want = path.probe(clock)
+            probe = Probe(sent, ttc_now, want)
+        path.background(now)
+        if now >= next_send_ns:
+            path.tick()
+            next_send_ns += PERIOD_NS
+            if next_send_ns < now:
+                next_send_ns = now + PERIOD_NS
+        for bus in buses:
+            m = bus.recv(0.0001 if bus is status_bus else 0.0)
+            if m is None:
+                continue
+            t_rx = clock()
+            if path.is_command(bus, m.arbitration_id):
+                last_cmd_ns = t_rx
+                rec.commands.append(t_rx)
+            elif bus is status_bus and m.arbitration_id == STATUS_ID:
+                st = decode(db, STATUS_ID, bytes(m.data)).message
+                if not isinstance(st, AebStatus):
+                    continue
+                ttc_now = st.ttc_star_s
+                if probe is None or last_cmd_ns is None or last_cmd_ns < probe.sent_ns:
+                    continue
+                if probe.want_ttc_s == probe.want_ttc_s:
+                    hit = abs(st.ttc_star_s - probe.want_ttc_s) < 0.15
+                else:
+                    hit = abs(st.ttc_star_s - probe.before_ttc_s) > 0.25
+                if hit:
+                    rec.latencies.append((probe.sent_ns, last_cmd_ns))
+                    probe = None
+                    next_probe_ns = clock() + random.randint(20_000_000, 40_000_000)
+        if probe is not None and clock() - probe.sent_ns > 200_000_000:
+            rec.lost += 1
+            probe = None
+    return rec
+
+
+def attribute(rec: Record, slow_ns: int) -> dict[str, list[float]]:
+    """The probes slower than ``slow_ns`` by where their time went (see the docstring)."""
+    out: dict[str, list[float]] = {"bench": [], "daemon loop": [], "transport/wake-up": []}
+    cmds = rec.commands
+    for sent, got in rec.latencies:
+        lat = got - sent
+        if lat <= slow_ns:
+            continue
+        if any(a < got and b > sent for a, b in rec.stalls):
+            out["bench"].append(lat / 1e6)
+            continue
+        i = bisect.bisect_left(cmds, sent - PERIOD_NS)
+        j = bisect.bisect_right(cmds, got)
+        window = cmds[i:j]
+        gaps = [b - a for a, b in itertools.pairwise(window)]
+        if gaps and max(gaps) > DAEMON_GAP_NS:
+            out["daemon loop"].append(lat / 1e6)
+        else:
+            out["transport/wake-up"].append(lat / 1e6)
+    return out
+
+
+def _spinner() -> subprocess.Popen[bytes]:
+    return subprocess.Popen([sys.executable, "-c", "while True: pass"])
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--path", choices=("icd", "toyota"), default="icd")
     ap.add_argument("--seconds", type=float, default=20.0)
+    ap.add_argument(
+        "--trigger",
+        choices=("tick", "radar"),
+        default=None,
+        help="[runtime] trigger for the daemon (default: the daemon's own default)",
+    )
     ap.add_argument(
         "--daemon-fifo",
         type=int,
@@ -75,101 +403,77 @@ def main(argv: list[str] | None = None) -> int:
         metavar="PRIO",
         help="SCHED_FIFO priority for this (sensor) process (0: none)",
     )
+    ap.add_argument("--busy", action="store_true", help="a second process spins meanwhile")
+    ap.add_argument("--slow-ms", type=float, default=1.0, help="the tail attributed (ms)")
     args = ap.parse_args(argv)
     print(native.describe())
+    print(f"load average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} (1 and 5 min)")
+    print(machine_tail(20_000))
+    print(wake_tail())
     if args.fifo:
         print(set_fifo_priority(args.fifo) or f"sensor process SCHED_FIFO {args.fifo}")
-    db = load_database()
-    enc = Encoder(db)
-    group, port = random_group()
     with tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False) as cfg:
         cfg.write(
             f"[runtime]\nstatus_period_cycles = 1\nrealtime_priority = "
             f"{args.daemon_fifo}\ngc_freeze = true\n"
+            + (f'trigger = "{args.trigger}"\n' if args.trigger else "")
         )
-    bus = can.Bus(interface="udp_multicast", channel=group, port=port, hop_limit=0)
-    proc = subprocess.Popen(
-        aebd_run_argv(group, port, "--config", cfg.name, installed=True),
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-
-    def send(msg: Message) -> None:
-        f = enc.encode(msg)
-        bus.send(can.Message(arbitration_id=f.arbitration_id, data=f.data, is_extended_id=False))
-
-    clock = time.monotonic_ns
-    gaps = (20.0, 40.0)
-    gap_i = 0
-    latencies_ms: list[float] = []
-    probe_sent_ns: int | None = None
-    next_probe_ns = clock() + 2_000_000_000  # let the daemon start and settle
-    next_send_ns = clock()
-    last_cmd_ns: int | None = None
-    k = 0
-    t_end = clock() + int((args.seconds + 2.0) * 1e9)
-    lost = 0
+    path: Icd | Toyota = Icd(cfg.name) if args.path == "icd" else Toyota(cfg.name)
+    spinner = _spinner() if args.busy else None
+    proc = subprocess.Popen(path.argv, stderr=subprocess.PIPE, text=True)
+    gc.collect()
+    gc.freeze()
+    gc.disable()
     try:
-        while clock() < t_end and proc.poll() is None:
-            now = clock()
-            if probe_sent_ns is None and now >= next_probe_ns:
-                # the probe goes out at once, off the 2 ms sensor grid: its phase against
-                # the daemon's loop is random (a grid-locked probe would always see the
-                # same phase, both loops running at 500 Hz)
-                gap_i ^= 1
-                probe_sent_ns = clock()
-                send(RadarLead(True, gaps[gap_i], -2.0, 0.0))
-            if now >= next_send_ns:
-                send(RadarLead(True, gaps[gap_i], -2.0, 0.0))
-                send(WheelSpeeds(*(20.0 / R_M,) * 4))
-                send(EgoMotion(20.0, 0.0, 0.0, 0.0))
-                if k % 5 == 0:
-                    send(Powertrain(50.0, 5.0))
-                if k % 10 == 0:
-                    send(DriverInput(False, True))
-                k += 1
-                next_send_ns += PERIOD_NS
-                if next_send_ns < now:
-                    next_send_ns = now + PERIOD_NS
-            m = bus.recv(0.0002)
-            if m is None:
-                if probe_sent_ns is not None and clock() - probe_sent_ns > 200_000_000:
-                    lost += 1
-                    probe_sent_ns = None
-                continue
-            t_rx = clock()
-            if m.arbitration_id == 0x200:
-                last_cmd_ns = t_rx
-            elif m.arbitration_id == 0x210 and probe_sent_ns is not None:
-                st = decode(db, 0x210, bytes(m.data)).message
-                want = gaps[gap_i] / 2.0
-                if isinstance(st, AebStatus) and abs(st.ttc_star_s - want) < 0.15:
-                    t_cmd = last_cmd_ns if last_cmd_ns is not None else t_rx
-                    latencies_ms.append((t_cmd - probe_sent_ns) / 1e6)
-                    probe_sent_ns = None
-                    next_probe_ns = clock() + random.randint(20_000_000, 40_000_000)
+        rec = measure(path, proc, args.seconds)
     finally:
+        gc.enable()
         proc.send_signal(signal.SIGTERM)
         try:
             proc.wait(timeout=10)
         except subprocess.TimeoutExpired:
             proc.kill()
-        bus.shutdown()
+        if spinner is not None:
+            spinner.kill()
+            spinner.wait()
+        path.close()
         os.unlink(cfg.name)
     err = proc.stderr.read() if proc.stderr else ""
-    if not latencies_ms:
+    if not rec.latencies:
         print("bench_latency: no probe answered; daemon said:\n" + err)
         return 1
-    lat = sorted(latencies_ms)
+    started = [line for line in err.splitlines() if "aebd started" in line]
+    lat = sorted((b - a) / 1e6 for a, b in rec.latencies)
     print(
-        f"bench_latency: {len(lat)} probes over udp_multicast ({lost} unanswered), "
-        f"daemon SCHED_FIFO {args.daemon_fifo or 'off'}"
+        f"bench_latency: {len(lat)} probes over udp_multicast ({rec.lost} unanswered), "
+        f"path {args.path}, daemon trigger {args.trigger or 'default'}, daemon SCHED_FIFO "
+        f"{args.daemon_fifo or 'off'}{', other core busy' if args.busy else ''}"
     )
+    if started:
+        print(f"  daemon: {started[0].split('aebd started: ', 1)[-1]}")
     print(
-        f"  RADAR_LEAD -> AEB_BRAKE_CMD  p50 {pct(lat, 0.5):.3f} ms  p99 {pct(lat, 0.99):.3f} "
-        f"ms  max {lat[-1]:.3f} ms  mean {statistics.fmean(lat):.3f} ms  "
-        f"(target p99 <= 2.5 ms)"
+        f"  {path.name}  p50 {pct(lat, 0.5):.3f} ms  p99 {pct(lat, 0.99):.3f} ms  "
+        f"p99.9 {pct(lat, 0.999):.3f} ms  max {lat[-1]:.3f} ms  mean "
+        f"{statistics.fmean(lat):.3f} ms"
     )
+    gaps = sorted(b - a for a, b in itertools.pairwise(rec.commands))
+    if gaps:
+        print(
+            f"  daemon cycle gaps (commands' arrivals): p50 {pct(gaps, 0.5) / 1e6:.3f} ms, "
+            f"p99 {pct(gaps, 0.99) / 1e6:.3f} ms, max {gaps[-1] / 1e6:.3f} ms, "
+            f"{sum(g > 2_200_000 for g in gaps)} above 2.2 ms of {len(gaps)}"
+        )
+    stall_ms = sorted((b - a) / 1e6 for a, b in rec.stalls)
+    print(
+        f"  this process's own stalls > {BENCH_STALL_NS / 1e6:g} ms: {len(stall_ms)}"
+        + (f" (max {stall_ms[-1]:.1f} ms)" if stall_ms else "")
+    )
+    where = attribute(rec, round(args.slow_ms * 1e6))
+    slow = sum(len(v) for v in where.values())
+    print(f"  probes slower than {args.slow_ms:g} ms: {slow} of {len(lat)}, by where:")
+    for what, vals in where.items():
+        if vals:
+            print(f"    {what:18s} {len(vals):4d}  median {statistics.median(vals):.2f} ms")
     return 0
 
 
