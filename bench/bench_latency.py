@@ -12,9 +12,11 @@ at their periods, on a consistent lead 2 m/s slower than the ego at 20 m/s:
   cycle whose AEB_STATUS first shows the new TTC* (the command precedes the status).
 * ``--path toyota`` (the RAV4 profile, ``--transmit``): its powertrain messages, and a scan
   of the 16 TRACK_A slots every 40-60 ms (at a random phase), the lead in slot 0; every
-  third scan is a probe that moves the gap between 20.0 and 20.8 m. The latency is from the
-  send of the scan's last TRACK_A to the arrival of the command of the cycle whose
-  AEB_STATUS first shows TTC* moved by more than 0.25 s.
+  third scan is a probe (the gap moves between 20.0 and 20.8 m). A car has no AEB_STATUS
+  on the monotonic clock (``aebd.runtime.vehicle_outputs``), so the latency is from the
+  send of the scan's last TRACK_A to the arrival of the next command frame: the cycle that
+  ran on the scan, or (rarely, and only making the figure smaller) one that had started
+  just before the scan arrived.
 
 Both instants are taken here, on one clock. Where the tail goes: each probe slower than
 ``--slow-ms`` is put down to this process (its loop did not run for more than 0.5 ms
@@ -48,6 +50,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -105,8 +108,7 @@ def wake_tail(n: int = 2000, sleep_s: float = 0.0005) -> str:
 @dataclass(slots=True)
 class Probe:
     sent_ns: int
-    before_ttc_s: float  # the status shown when the probe went out
-    want_ttc_s: float  # ICD: the TTC* the probe makes; nan: any move > 0.25 s (Toyota)
+    want_ttc_s: float  # ICD: the TTC* the probe makes; nan: the next command (Toyota)
 
 
 @dataclass(slots=True)
@@ -156,7 +158,7 @@ class Icd:
     def probe_ready(self, now_ns: int) -> bool:
         return True  # any moment: the probe is one RADAR_LEAD off the grid
 
-    def background(self, now_ns: int) -> None:
+    def background(self, now_ns: int, may_probe: bool) -> None:
         """Nothing off the 2 ms grid but the probes."""
 
     def probe(self, clock: Callable[[], int]) -> tuple[int, float]:
@@ -168,6 +170,9 @@ class Icd:
 
     def is_command(self, bus: can.BusABC, arbitration_id: int) -> bool:
         return arbitration_id == 0x200
+
+    def is_own(self, arbitration_id: int, data: bytes) -> bool:
+        return False  # the ICD's sensor ids are not the daemon's
 
     def close(self) -> None:
         self.bus.shutdown()
@@ -184,10 +189,15 @@ class Toyota:
         self._track_values = TrackValues
         self.profile = load_profile(TOYOTA)
         self.codec = ProfileCodec(self.profile)
-        group, port = random_group()
-        base = group.rsplit(".", 1)[0]
-        last = int(group.rsplit(".", 1)[1])
-        groups = {"powertrain": group, "radar": f"{base}.{(last % 250) + 1}"}
+        # IPv6 groups: an IPv4 udp_multicast socket bound to the port hears every group of
+        # that port joined on the host (IP_MULTICAST_ALL), and TRACK_A_0 is 0x210, the id
+        # of AEB_STATUS; the channel map gives one port for both channels
+        _group, port = random_group()
+        base = random.randrange(1, 0xFF00)
+        groups = {
+            role: f"ff15:7079:7468:6f6e:6465:6d6f:6d63:{base + i:x}"
+            for i, role in enumerate(("powertrain", "radar"))
+        }
         self.role_bus = {
             role: can.Bus(interface="udp_multicast", channel=g, port=port, hop_limit=0)
             for role, g in groups.items()
@@ -210,7 +220,7 @@ class Toyota:
             daemon_cfg,
         ]
         rx = self.codec.received_messages()
-        self.own_ids = {(role, fid) for role, fid in rx}
+        self.own_ids = {fid for _role, fid in rx}
         self.tracks = self.profile.radar_tracks
         assert self.tracks is not None
         self.track_names = self.tracks.message_names()
@@ -233,6 +243,7 @@ class Toyota:
             "drive_torque_nm": 50.0,
             "aeb_switch_on": True,
         }
+        self._sent: deque[tuple[int, bytes]] = deque(maxlen=64)
         self.gap_i = 0
         self.k = 0
         self.scans = 0
@@ -240,12 +251,18 @@ class Toyota:
         self.name = "scan end (last TRACK_A) -> command"
 
     def buses(self) -> list[can.BusABC]:
-        return list(self.role_bus.values())
+        """Where the commands and AEB_STATUS come (this host's sockets of one port hear
+        every channel's frames: :meth:`is_own` tells this process's own apart)."""
+        return [self.role_bus["powertrain"]]
 
     def _send(self, name: str, track: object = None) -> None:
         role, fid = self.ids[name]
         data = self.codec.encode_sensor(name, self.values, track=track).data  # type: ignore[arg-type]
+        self._sent.append((fid, bytes(data)))
         self.role_bus[role].send(can.Message(arbitration_id=fid, data=data, is_extended_id=False))
+
+    def is_own(self, arbitration_id: int, data: bytes) -> bool:
+        return (arbitration_id, data) in self._sent
 
     def tick(self) -> None:
         k = self.k
@@ -258,9 +275,9 @@ class Toyota:
         """Every third scan is a probe (sent by :meth:`probe`)."""
         return now_ns >= self.next_scan_ns and (self.scans + 1) % 3 == 0
 
-    def background(self, now_ns: int) -> None:
-        """The other scans, when due."""
-        if now_ns >= self.next_scan_ns and (self.scans + 1) % 3 != 0:
+    def background(self, now_ns: int, may_probe: bool) -> None:
+        """The other scans when due (a probe's turn too, while no probe may go out)."""
+        if now_ns >= self.next_scan_ns and not (may_probe and (self.scans + 1) % 3 == 0):
             self._scan()
 
     def _scan(self, clock: Callable[[], int] | None = None) -> int:
@@ -283,11 +300,7 @@ class Toyota:
         return self._scan(clock), float("nan")
 
     def is_command(self, bus: can.BusABC, arbitration_id: int) -> bool:
-        return (
-            bus is self.role_bus["powertrain"]
-            and arbitration_id != STATUS_ID
-            and (("powertrain", arbitration_id) not in self.own_ids)
-        )
+        return arbitration_id != STATUS_ID and arbitration_id not in self.own_ids
 
     def close(self) -> None:
         for bus in self.role_bus.values():
@@ -302,10 +315,10 @@ def measure(path: Icd | Toyota, proc: subprocess.Popen[str], seconds: float) -> 
     buses = path.buses()
     status_bus = buses[0]
     probe: Probe | None = None
-    ttc_now = float("nan")
     next_probe_ns = clock() + 2_000_000_000  # let the daemon start and settle
     next_send_ns = clock()
     last_cmd_ns: int | None = None
+    cycle_id: int | None = None
     t_end = clock() + int((seconds + 2.0) * 1e9)
     last_iter = clock()
     while proc.poll() is None:
@@ -315,10 +328,11 @@ def measure(path: Icd | Toyota, proc: subprocess.Popen[str], seconds: float) -> 
         last_iter = now
         if now >= t_end:
             break
-        if probe is None and now >= next_probe_ns and path.probe_ready(now):
+        may_probe = probe is None and now >= next_probe_ns
+        if may_probe and path.probe_ready(now):
             sent, want = path.probe(clock)
-            probe = Probe(sent, ttc_now, want)
-        path.background(now)
+            probe = Probe(sent, want)
+        path.background(now, may_probe)
         if now >= next_send_ns:
             path.tick()
             next_send_ns += PERIOD_NS
@@ -329,21 +343,24 @@ def measure(path: Icd | Toyota, proc: subprocess.Popen[str], seconds: float) -> 
             if m is None:
                 continue
             t_rx = clock()
+            if path.is_own(m.arbitration_id, bytes(m.data)):
+                continue
             if path.is_command(bus, m.arbitration_id):
                 last_cmd_ns = t_rx
-                rec.commands.append(t_rx)
+                if cycle_id is None:
+                    cycle_id = m.arbitration_id  # one frame of each cycle's command
+                if m.arbitration_id == cycle_id:
+                    rec.commands.append(t_rx)
+                if probe is not None and probe.want_ttc_s != probe.want_ttc_s:
+                    rec.latencies.append((probe.sent_ns, t_rx))  # Toyota: the next command
+                    probe = None
             elif bus is status_bus and m.arbitration_id == STATUS_ID:
                 st = decode(db, STATUS_ID, bytes(m.data)).message
                 if not isinstance(st, AebStatus):
                     continue
-                ttc_now = st.ttc_star_s
                 if probe is None or last_cmd_ns is None or last_cmd_ns < probe.sent_ns:
                     continue
-                if probe.want_ttc_s == probe.want_ttc_s:
-                    hit = abs(st.ttc_star_s - probe.want_ttc_s) < 0.15
-                else:
-                    hit = abs(st.ttc_star_s - probe.before_ttc_s) > 0.25
-                if hit:
+                if abs(st.ttc_star_s - probe.want_ttc_s) < 0.15:
                     rec.latencies.append((probe.sent_ns, last_cmd_ns))
                     probe = None
                     next_probe_ns = clock() + random.randint(20_000_000, 40_000_000)
