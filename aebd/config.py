@@ -9,7 +9,7 @@ Sections (``etc/aebd.toml`` lists every key with its default and meaning):
 * ``[lead_consistency]`` the fields of
   :class:`aebd.core.lead_consistency.LeadConsistencyParams` (FULL only on a confirmed lead);
 * ``[runtime]`` status_period_cycles, spin_margin_us, realtime_priority, mlock, gc_freeze,
-  log_level, drain_max_frames, drain_max_us;
+  log_level, drain_max_frames, drain_max_us, trigger;
 * ``[vehicle]``, ``[tyre]``, ``[algorithm]``, ``[estimator]``: the fields of
   :mod:`aebd.core.params`'s dataclasses, by name (built from :func:`dataclasses.fields`, so
   a new core field needs no change here).
@@ -34,6 +34,10 @@ from aebd.physics.params import ParameterError, TyreParams, VehicleParams
 
 Clock = Literal["monotonic", "bus"]
 LogLevel = Literal["debug", "info", "warning", "error"]
+#: ``[runtime] trigger``: "tick", a cycle on each 2 ms deadline; "radar", a cycle as soon as
+#: a radar sample is complete, and on the deadline when 2 ms passed without one
+#: (:mod:`aebd.runtime.trigger`)
+Trigger = Literal["tick", "radar"]
 
 #: ICD: AEB_STATUS every 20 ms or faster.
 MAX_STATUS_PERIOD_S = 0.020
@@ -76,6 +80,7 @@ class RuntimeConfig:
     log_level: LogLevel = "info"
     drain_max_frames: int = 64  # frames taken off the bus per monotonic cycle at most
     drain_max_us: int = 1000  # microseconds of draining per monotonic cycle at most
+    trigger: Trigger = "tick"  # monotonic clock: "tick" (every deadline) or "radar" (+ events)
 
 
 @dataclass(frozen=True, slots=True)
@@ -205,6 +210,8 @@ def _check_runtime(rt: RuntimeConfig, control_period_s: float, errors: list[str]
         errors.append(f"runtime.drain_max_frames = {rt.drain_max_frames}: must be in [1, 4096]")
     if not 1 <= rt.drain_max_us <= 1_000_000:
         errors.append(f"runtime.drain_max_us = {rt.drain_max_us}: must be in [1, 1000000]")
+    if rt.trigger not in ("tick", "radar"):
+        errors.append(f"runtime.trigger = {rt.trigger!r}: must be 'tick' or 'radar'")
     if rt.log_level not in ("debug", "info", "warning", "error"):
         errors.append(
             f"runtime.log_level = {rt.log_level!r}: must be debug, info, warning or error"

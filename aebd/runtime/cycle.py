@@ -51,6 +51,9 @@ class InputStageLike(Protocol):
     @property
     def frames_accepted(self) -> int: ...
 
+    @property
+    def radar_samples(self) -> int: ...
+
     def on_frame(self, frame: Frame, now_s: float, role: str) -> object: ...
 
     def inputs(self, now_s: float) -> Inputs: ...
@@ -163,6 +166,12 @@ class ControlCycle:
     def inputs(self) -> InputStageLike:
         """The input stage (statistics and tests; the cycle owns it)."""
         return self._in
+
+    @property
+    def radar_samples(self) -> int:
+        """Radar samples the input stage has completed so far (a RADAR_LEAD, a track scan,
+        an SCC11): the event-triggered loop runs a cycle when this moves."""
+        return self._in.radar_samples
 
     @property
     def has_events(self) -> bool:

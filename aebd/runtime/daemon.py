@@ -28,11 +28,11 @@ from aebd.runtime.bus_clock import BusClockServer
 from aebd.runtime.cycle import ControlCycle
 from aebd.runtime.echo import EchoFilter, bus_echoes
 from aebd.runtime.logsetup import set_level
-from aebd.runtime.monotonic import MonotonicLoop
 from aebd.runtime.recording import FrameRecorder
 from aebd.runtime.rt_setup import collect_outside_loop, setup_realtime
 from aebd.runtime.sd_notify import SdNotify, WatchdogPolicy, watchdog_interval_ns
 from aebd.runtime.stop import StopFlag
+from aebd.runtime.trigger import monotonic_loop
 from aebd.runtime.vehicle_outputs import OutputChannelError
 from aebd.runtime.vehicle_setup import is_icd, open_vehicle_buses, vehicle_stages
 from aebd.vehicles import ProfileError, VehicleProfile, load_profile
@@ -194,9 +194,10 @@ def run_daemon(opts: RunOptions, stop: StopFlag | None = None) -> int:
     for warning in setup_realtime(rt.realtime_priority, rt.mlock, rt.gc_freeze):
         log.warning("%s", warning)
     log.info(
-        "aebd started: %s, clock %s, dbc %s%s",
+        "aebd started: %s, clock %s%s, dbc %s%s",
         where,
         bus_cfg.clock,
+        f" (trigger {rt.trigger})" if bus_cfg.clock == "monotonic" else "",
         db.path,
         f", recording to {opts.log_path}" if opts.log_path else "",
     )
@@ -306,7 +307,7 @@ def _serve_monotonic(
                 last_status[0] = text
                 notifier.status(text)
 
-    loop = MonotonicLoop(
+    loop = monotonic_loop(
         cycle, bus, echo=echo, recorder=recorder, on_cycle=on_cycle, transmit=transmit
     )
     try:

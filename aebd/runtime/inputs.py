@@ -73,6 +73,7 @@ class InputStage:
         "frames_accepted",
         "lead_track",
         "monitor",
+        "radar_samples",
     )
 
     def __init__(
@@ -90,6 +91,8 @@ class InputStage:
         self._radius_m = rolling_radius_m
         self._plausibility = PlausibilityFilter(plausibility)
         self.frames_accepted = 0
+        #: radar samples completed so far: each accepted RADAR_LEAD (the event trigger)
+        self.radar_samples = 0
 
     @property
     def implausible_reason(self) -> str | None:
@@ -100,8 +103,11 @@ class InputStage:
         """One received frame, stamped ``now_s`` (the caller's clock); the ICD bus is one
         channel, so ``role`` is not looked at."""
         res = self.monitor.on_frame(frame.arbitration_id, frame.data, now_s)
-        if res.message is not None:
+        msg = res.message
+        if msg is not None:
             self.frames_accepted += 1
+            if isinstance(msg, RadarLead):
+                self.radar_samples += 1
         return res
 
     def inputs(self, now_s: float) -> Inputs:

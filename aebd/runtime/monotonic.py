@@ -27,6 +27,7 @@ from collections.abc import Callable
 
 import can
 
+from aebd.codec import CanFrame
 from aebd.icd import SIM_CLOCK_ID
 from aebd.runtime.busio import BusIO
 from aebd.runtime.cycle import ControlCycle
@@ -83,7 +84,7 @@ class MonotonicLoop:
         )
         # AEB_STATUS by deadline time, every status_period_cycles periods (20 ms): skipped
         # deadlines must not stretch it (half a period of tolerance for the integer grid).
-        self._status_period_ns = max(1, cfg.runtime.status_period_cycles) * self.period_ns
+        self.status_period_ns = max(1, cfg.runtime.status_period_cycles) * self.period_ns
         self._last_status_ns: int | None = None
         self.offset_us = offset_us if offset_us is not None else epoch_offset_us()
         self._on_cycle = on_cycle  # (cycles, overruns) after every cycle: watchdog, reload
@@ -109,17 +110,11 @@ class MonotonicLoop:
         errors: FAULT, not silence).
         """
         io = self.io
-        cycle = self.cycle
         clock = time.monotonic_ns
         io.begin_drain(self.drain_budget)
         frame = io.recv(0.0)
         while frame is not None:
-            t_s = self.now_s(clock())
-            if frame.arbitration_id == SIM_CLOCK_ID:
-                self.sim_clock_ignored += 1  # ICD: a monotonic daemon ignores SIM_CLOCK
-            else:
-                io.received(frame, t_s)
-                cycle.on_frame(frame, t_s, frame.channel)
+            self._take(frame, clock())
             frame = io.recv(0.0)
         if io.budget_spent:
             self.drain_capped += 1
@@ -132,6 +127,15 @@ class MonotonicLoop:
                     self.drain_capped,
                 )
 
+    def _take(self, frame: CanFrame, t_ns: int) -> None:
+        """A received frame, stamped ``t_ns``, recorded and given to the cycle."""
+        if frame.arbitration_id == SIM_CLOCK_ID:
+            self.sim_clock_ignored += 1  # ICD: a monotonic daemon ignores SIM_CLOCK
+            return
+        t_s = self.now_s(t_ns)
+        self.io.received(frame, t_s)
+        self.cycle.on_frame(frame, t_s, frame.channel)
+
     def run_once(self, deadline_ns: int) -> int:
         """One cycle for ``deadline_ns`` (already reached); return the next deadline."""
         clock = time.monotonic_ns
@@ -140,20 +144,29 @@ class MonotonicLoop:
         if self.trace is not None:
             self.trace.append(start - deadline_ns)
         self._drain()
-        now_s = self.now_s(clock())
-        cycle = self.cycle
         last = self._last_status_ns
-        send_status = last is None or deadline_ns - last >= self._status_period_ns - period // 2
+        send_status = last is None or deadline_ns - last >= self.status_period_ns - period // 2
         if send_status:
             self._last_status_ns = deadline_ns
+        self._cycle(send_status)
+        return self._next_deadline(start, deadline_ns + period)
+
+    def _cycle(self, send_status: bool) -> None:
+        """The control cycle at the clock's time now, its frames sent, its events logged."""
+        now_s = self.now_s(time.monotonic_ns())
+        cycle = self.cycle
         frames = cycle.run(now_s, send_status, self.overruns)
         self.io.send(frames, now_s)
         self.last_now_s = now_s
         self.cycles += 1
         if cycle.has_events:
             log_events(log, cycle.pop_events())
-        next_deadline = deadline_ns + period
-        end = clock()
+
+    def _next_deadline(self, start_ns: int, next_deadline: int) -> int:
+        """``next_deadline``, or the first one still ahead when the cycle that started at
+        ``start_ns`` ended after it (every deadline missed counts one overrun, logged)."""
+        period = self.period_ns
+        end = time.monotonic_ns()
         if end >= next_deadline:
             missed = (end - next_deadline) // period + 1
             self.overruns += missed
@@ -162,7 +175,7 @@ class MonotonicLoop:
                 log.warning(
                     "cycle overrun: %d deadline(s) missed (%.3f ms cycle), %d total",
                     missed,
-                    (end - start) / 1e6,
+                    (end - start_ns) / 1e6,
                     self.overruns,
                 )
         return next_deadline

@@ -101,6 +101,9 @@ class VehicleInputStage:
         profile = codec.profile
         self._transmitting = transmitting
         self.frames_accepted = 0
+        #: radar samples completed so far: scans selected, one-object lead samples (the
+        #: event trigger: :mod:`aebd.runtime.trigger`)
+        self.radar_samples = 0
         self._radius_m = profile.params.rolling_radius_m
         self._params = plausibility
         self._selector_params = selector or TrackSelectorParams()
@@ -177,6 +180,7 @@ class VehicleInputStage:
             self._selector_params, self._selector, tracks, ego, yaw, t_s
         )
         self.selection = sel
+        self.radar_samples += 1
         lead = scan.get(sel.track_id) if sel.lead_valid and sel.reason != "coast" else None
         if lead is not None:  # a report of the lead in this scan (coasting: no new sample)
             new = sel.reason == "new_lead"
@@ -189,6 +193,7 @@ class VehicleInputStage:
         """A new sample of a one-object lead: its time, and (unless the core's estimator
         does it) the filter for its acceleration."""
         self._lead_t_s = now_s
+        self.radar_samples += 1
         if self._estimating or self._accel_from_bus:
             return
         values = self.receiver.inputs()
