@@ -29,7 +29,7 @@ from aebd.runtime.cycle import ControlCycle
 from aebd.runtime.echo import EchoFilter, bus_echoes
 from aebd.runtime.logsetup import set_level
 from aebd.runtime.recording import FrameRecorder
-from aebd.runtime.rt_setup import collect_outside_loop, setup_realtime
+from aebd.runtime.rt_setup import collect_outside_loop, page_faults, setup_realtime
 from aebd.runtime.sd_notify import SdNotify, WatchdogPolicy, watchdog_interval_ns
 from aebd.runtime.stop import StopFlag
 from aebd.runtime.trigger import monotonic_loop
@@ -208,6 +208,7 @@ def run_daemon(opts: RunOptions, stop: StopFlag | None = None) -> int:
             f" to {opts.log_path}" if opts.log_path else " (no --log given)",
         )
     notifier.ready(f"running on {where} ({bus_cfg.clock} clock)")
+    faults_at_start = page_faults()
     try:
         if bus_cfg.clock == "bus":
             _serve_bus_clock(cycle, bus, echo, recorder, stop, reloader, watchdog, transmit)
@@ -227,10 +228,12 @@ def run_daemon(opts: RunOptions, stop: StopFlag | None = None) -> int:
         bus.shutdown()
         notifier.close()
     log.info(
-        "aebd stopped: %d cycles, %d overruns, %d frames in, last command zero",
+        "aebd stopped: %d cycles, %d overruns, %d frames in, %d page faults while running, "
+        "last command zero",
         counters.cycles,
         counters.overruns,
         counters.frames_in,
+        page_faults() - faults_at_start,
     )
     return EXIT_OK
 
