@@ -28,11 +28,11 @@ from aebd.runtime.bus_clock import BusClockServer
 from aebd.runtime.cycle import ControlCycle
 from aebd.runtime.echo import EchoFilter, bus_echoes
 from aebd.runtime.logsetup import set_level
-from aebd.runtime.monotonic import MonotonicLoop
 from aebd.runtime.recording import FrameRecorder
-from aebd.runtime.rt_setup import collect_outside_loop, setup_realtime
+from aebd.runtime.rt_setup import collect_outside_loop, page_faults, setup_realtime
 from aebd.runtime.sd_notify import SdNotify, WatchdogPolicy, watchdog_interval_ns
 from aebd.runtime.stop import StopFlag
+from aebd.runtime.trigger import monotonic_loop
 from aebd.runtime.vehicle_outputs import OutputChannelError
 from aebd.runtime.vehicle_setup import is_icd, open_vehicle_buses, vehicle_stages
 from aebd.vehicles import ProfileError, VehicleProfile, load_profile
@@ -207,9 +207,10 @@ def run_daemon(opts: RunOptions, stop: StopFlag | None = None) -> int:
     for warning in setup_realtime(rt.realtime_priority, rt.mlock, rt.gc_freeze):
         log.warning("%s", warning)
     log.info(
-        "aebd started: %s, clock %s, dbc %s%s",
+        "aebd started: %s, clock %s%s, dbc %s%s",
         where,
         bus_cfg.clock,
+        f" (trigger {rt.trigger})" if bus_cfg.clock == "monotonic" else "",
         db.path,
         f", recording to {opts.log_path}" if opts.log_path else "",
     )
@@ -220,6 +221,7 @@ def run_daemon(opts: RunOptions, stop: StopFlag | None = None) -> int:
             f" to {opts.log_path}" if opts.log_path else " (no --log given)",
         )
     notifier.ready(f"running on {where} ({bus_cfg.clock} clock)")
+    faults_at_start = page_faults()
     try:
         if bus_cfg.clock == "bus":
             _serve_bus_clock(cycle, bus, echo, recorder, stop, reloader, watchdog, transmit)
@@ -241,10 +243,12 @@ def run_daemon(opts: RunOptions, stop: StopFlag | None = None) -> int:
         bus.shutdown()
         notifier.close()
     log.info(
-        "aebd stopped: %d cycles, %d overruns, %d frames in, last command zero",
+        "aebd stopped: %d cycles, %d overruns, %d frames in, %d page faults while running, "
+        "last command zero",
         counters.cycles,
         counters.overruns,
         counters.frames_in,
+        page_faults() - faults_at_start,
     )
     return EXIT_OK
 
@@ -336,7 +340,7 @@ def _serve_monotonic(
                 last_status[0] = text
                 notifier.status(text)
 
-    loop = MonotonicLoop(
+    loop = monotonic_loop(
         cycle, bus, echo=echo, recorder=recorder, on_cycle=on_cycle, transmit=transmit
     )
     try:
