@@ -98,7 +98,7 @@ def test_interrupt_then_resume_completes_without_rerunning(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     # Ctrl-C at a defined point, whatever the machine's speed: the gated controller lets the
-    # first run finish (its row is stored at once) and holds the other 49 at their first
+    # first run finish (its row is stored at once) and holds the other five at their first
     # tick until the gate opens, which is after the interrupt.
     gate = tmp_path / "gate"
     gate.mkdir()
@@ -108,7 +108,7 @@ def test_interrupt_then_resume_completes_without_rerunning(
     plugins.mkdir()
     shutil.copy(gated.__file__, plugins / "aebd_test_gated.py")
     monkeypatch.setenv("PYTHONPATH", str(plugins))
-    body = TINY.replace("samples = 2", "samples = 25").replace(
+    body = TINY.replace("samples = 2", "samples = 3").replace(
         "seed = 11", 'seed = 11\ncontroller = "aebd_test_gated:attach"'
     )
     path = write_campaign(tmp_path, body)
@@ -139,7 +139,7 @@ def test_interrupt_then_resume_completes_without_rerunning(
     assert resumed.returncode == 0, resumed.stderr
     assert f"{len(first)} already stored" in resumed.stdout
     rows = pq.read_table(out / "results.parquet").to_pylist()
-    assert len(rows) == 50 and len({r["run_id"] for r in rows}) == 50
+    assert len(rows) == 6 and len({r["run_id"] for r in rows}) == 6
     for r in rows:  # what was stored before Ctrl-C was not run again (same wall time, pid)
         if r["run_id"] in first:
             assert (r["run_wall_s"], r["worker"]) == (

@@ -21,18 +21,15 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
 import sys
 import sysconfig
 import time
 from collections.abc import Iterator
-from importlib import metadata
 from pathlib import Path
 
 import can
 import pytest
-from packaging.requirements import Requirement
 
 from aebd.codec import AebBrakeCmd, AebStatus, decode, load_database
 
@@ -66,10 +63,8 @@ def _why_not() -> str | None:
 pytestmark = pytest.mark.skipif(_why_not() is not None, reason=_why_not() or "")
 
 
-def sh(
-    *cmd: str, check: bool = True, timeout: float = 120.0, env: dict[str, str] | None = None
-) -> str:
-    res = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, check=False, env=env)
+def sh(*cmd: str, check: bool = True, timeout: float = 120.0) -> str:
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, check=False)
     if check and res.returncode != 0:
         raise AssertionError(f"{' '.join(cmd)}: exit {res.returncode}: {res.stdout}{res.stderr}")
     return res.stdout
@@ -117,24 +112,6 @@ def _base_python() -> tuple[Path, Path | None]:
     return opt / "bin" / py, (opt / libdir.relative_to(base)) if shared else None
 
 
-def _runtime_dists() -> list[metadata.Distribution]:
-    """aebd's run-time dependencies (no extras), recursively, as installed here."""
-    seen: dict[str, metadata.Distribution] = {}
-    todo: list[tuple[str, frozenset[str]]] = [("aebd", frozenset())]
-    while todo:
-        name, extras = todo.pop()
-        dist = metadata.distribution(name)
-        key = dist.metadata["Name"].lower().replace("_", "-")
-        if name != "aebd":
-            seen[key] = dist
-        for spec in dist.requires or []:
-            req = Requirement(spec)
-            envs = [{"extra": e} for e in sorted(extras)] or [{"extra": ""}]
-            if req.marker is None or any(req.marker.evaluate(env) for env in envs):
-                todo.append((req.name, frozenset(req.extras)))
-    return list(seen.values())
-
-
 def _kept_wheel() -> Path:
     """The wheel tools/setup.sh built and installed into this venv (kept in VENV/wheel/)."""
     wheels = sorted((Path(sys.prefix) / "wheel").glob("aebd-*.whl"))
@@ -144,8 +121,12 @@ def _kept_wheel() -> Path:
 
 
 def _install_opt_aebd() -> Path:
-    """The built wheel in its own environment at /opt/aebd, with aebd's run-time
-    dependencies copied from this venv (the guest has no network): /opt/aebd/bin/aebd."""
+    """The built wheel installed into its own environment at /opt/aebd: /opt/aebd/bin/aebd.
+
+    The guest has no network, so aebd's dependencies (python-can, cantools, numpy, ...) come
+    from this venv's site-packages, bind-mounted read-only to /opt/aebd-deps and put on the
+    path after /opt/aebd's own site-packages (a plain path line: none of that directory's
+    .pth files, so not its own aebd). aebd itself is the wheel's, in /opt/aebd."""
     py = f"python{sys.version_info.major}.{sys.version_info.minor}"
     python, libdir = _base_python()
     dropins = Path("/etc/systemd/system/aebd.service.d")
@@ -154,17 +135,14 @@ def _install_opt_aebd() -> Path:
         (dropins / "40-interpreter.conf").write_text(
             f"[Service]\nEnvironment=LD_LIBRARY_PATH={libdir}\n"
         )
-    env = {**os.environ, "LD_LIBRARY_PATH": str(libdir)} if libdir else None
     if not (PREFIX / "bin" / "python").exists():
-        sh(str(python), "-m", "venv", "--without-pip", str(PREFIX), timeout=300, env=env)
+        sh(str(python), "-m", "venv", "--without-pip", str(PREFIX), timeout=300)
+    deps = Path("/opt/aebd-deps")
+    deps.mkdir(exist_ok=True)
+    if not os.path.ismount(deps):
+        sh("mount", "--bind", "-o", "ro", sysconfig.get_paths()["purelib"], str(deps))
     site = PREFIX / "lib" / py / "site-packages"
-    for dist in _runtime_dists():
-        for f in dist.files or []:
-            src = Path(str(dist.locate_file(f)))
-            dest = site / f
-            if src.is_file() and dest.resolve().is_relative_to(site):
-                dest.parent.mkdir(parents=True, exist_ok=True)
-                shutil.copy2(src, dest)
+    (site / "aebd-deps.pth").write_text(f"{deps}\n")
     pip = [sys.executable, "-m", "pip", "--python", str(PREFIX / "bin" / "python"), "install"]
     sh(*pip, "-q", "--no-deps", "--no-index", "--force-reinstall", str(_kept_wheel()), timeout=600)
     return PREFIX / "bin" / "aebd"
@@ -177,7 +155,9 @@ def installed() -> Iterator[None]:
     aebd_bin = Path("/usr/bin/aebd")
     aebd_bin.unlink(missing_ok=True)
     aebd_bin.symlink_to(_install_opt_aebd())
-    figure(f"wheel -> {PREFIX} {time.monotonic() - t0:.1f} s: {sh(str(aebd_bin), '--version')}")
+    version = sh(str(aebd_bin), "--version").strip()
+    figure(f"wheel -> {PREFIX} {time.monotonic() - t0:.1f} s: {version}")
+    assert f"from {PREFIX}/lib/" in version, version  # the wheel's aebd, not the checkout's
     t0 = time.monotonic()
     sh("sh", str(ROOT / "systemd" / "install.sh"), timeout=600)
     figure(f"systemd/install.sh {time.monotonic() - t0:.1f} s")
@@ -415,7 +395,7 @@ def test_watchdog_kills_and_restarts_a_hung_daemon(installed: None) -> None:
                 new, t_new = pid, time.monotonic()
                 break
             time.sleep(0.05)
-        assert new != old, "not restarted"
+        assert new != old and t_new is not None, "not restarted"
         while bus.recv(0.0) is not None:  # frames of the old process, if any
             pass
         st = _first_status(bus, START_TIMEOUT_S)
