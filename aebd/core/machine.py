@@ -255,6 +255,18 @@ def _zones(
     if prev in (INHIBITED, FAULT):
         prev = RELEASE if st.ramp is not None else STANDBY
     if prev == FULL:
+        if inputs.lead_retracted:
+            # The object FULL braked for proved inconsistent (docs/algorithm.md 5.1): FULL's
+            # reason is gone, so it ends at once, through the release, unless what the radar
+            # reports now is an emergency (or a braking) of its own.
+            if ttc_s < alg.ttc_emerg_s:
+                _full(params, k)
+            elif ttc_s < alg.ttc_brake_s:
+                _new_plan(params, st, k, inputs, now_s, ttc_s, ttc_slope, history)
+            else:
+                _start_ramp(params, st, k, now_s)
+                k.state, k.reason = RELEASE, "lead_retracted"
+            return
         if not inputs.lead_valid:
             exit_reason = "no_lead"
         elif inputs.rel_speed_mps > 0.0:
@@ -522,6 +534,8 @@ def _estimated_inputs(
         i.brake_pedal,
         i.aeb_switch_on,
         i.fault_flags,
+        False,
+        i.lead_retracted,
     )
 
 

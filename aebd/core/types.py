@@ -25,6 +25,9 @@ class Inputs:
     ``lead_sample_time_s`` is of another object than the samples before it (a radar-track
     hand-over, docs/tracks.md): the lead-state estimator restarts from it, taking
     ``rel_accel_mps2`` as its first acceleration guess even where the radar reports none.
+    ``lead_retracted``: the lead-consistency rule retracted a new lead with this sample (it
+    went back to the track it had displaced, or vanished, within ``retract_window_s``:
+    :mod:`aebd.core.lead_consistency`); a FULL then ends through the release.
     """
 
     lead_valid: bool
@@ -43,6 +46,7 @@ class Inputs:
     aeb_switch_on: bool
     fault_flags: int = 0
     lead_new_object: bool = False
+    lead_retracted: bool = False
 
     def __init__(
         self,
@@ -62,6 +66,7 @@ class Inputs:
         aeb_switch_on: bool,
         fault_flags: int = 0,
         lead_new_object: bool = False,
+        lead_retracted: bool = False,
     ) -> None:
         object.__setattr__(self, "lead_valid", lead_valid)
         object.__setattr__(self, "gap_m", gap_m)
@@ -79,6 +84,7 @@ class Inputs:
         object.__setattr__(self, "aeb_switch_on", aeb_switch_on)
         object.__setattr__(self, "fault_flags", fault_flags)
         object.__setattr__(self, "lead_new_object", lead_new_object)
+        object.__setattr__(self, "lead_retracted", lead_retracted)
 
 
 @dataclass(frozen=True, slots=True, init=False)

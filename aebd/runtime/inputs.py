@@ -31,13 +31,7 @@ from aebd.codec import (
     RxMonitor,
     WheelSpeeds,
 )
-from aebd.core.lead_consistency import (
-    EMPTY_TRACK,
-    LeadConsistencyParams,
-    LeadTrack,
-    lead_for_core,
-    update_track,
-)
+from aebd.core.lead_consistency import EMPTY_TRACK, LeadConsistencyParams, LeadTrack, gate_lead
 from aebd.core.params import ControllerParams
 from aebd.core.plausibility import PlausibilityFilter, PlausibilityParams, implausibility
 from aebd.core.types import Inputs
@@ -116,8 +110,9 @@ class InputStage:
         driver = mon.latest(DriverInput) or _NO_DRIVER
         lead_t = mon.latest_time_s(RadarLead)
         flags = mon.fault_flags(now_s)
+        retracted = False
         if lead_t is not None:
-            track = update_track(
+            track, use = gate_lead(
                 self._lead_params,
                 self.lead_track,
                 radar.lead_valid,
@@ -127,13 +122,13 @@ class InputStage:
                 lead_t,
             )
             self.lead_track = track
+            retracted = track.retracted
             if radar.lead_valid and not track.confirmed:  # not this sample: the track's last
-                held = lead_for_core(self._lead_params, track)
-                if held is None:
+                if use is None:
                     radar = _NO_RADAR
                 else:
-                    lead_t = held.time_s
-                    radar = RadarLead(True, held.gap_m, held.rel_speed_mps, held.rel_accel_mps2)
+                    lead_t = use.time_s
+                    radar = RadarLead(True, use.gap_m, use.rel_speed_mps, use.rel_accel_mps2)
         inputs = Inputs(
             lead_valid=radar.lead_valid,
             gap_m=radar.gap_m,
@@ -150,6 +145,7 @@ class InputStage:
             brake_pedal=driver.brake_pedal,
             aeb_switch_on=driver.aeb_switch_on,
             fault_flags=flags,
+            lead_retracted=retracted,
         )
         reason = implausibility(inputs, flags & STALE_MASK, self._radius_m, self._params)
         out_of_range = mon.pop_out_of_range()  # a discarded frame's values: implausible too

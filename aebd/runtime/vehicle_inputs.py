@@ -45,7 +45,13 @@ from __future__ import annotations
 from dataclasses import replace
 from typing import Final
 
-from aebd.core.lead_consistency import LeadConsistencyParams
+from aebd.core.lead_consistency import (
+    EMPTY_TRACK,
+    LeadConsistencyParams,
+    LeadTrack,
+    gate_lead,
+    update_track,
+)
 from aebd.core.lead_filter import LeadFilterParams, LeadFilterState, init_filter, update
 from aebd.core.params import ControllerParams
 from aebd.core.plausibility import PlausibilityFilter, PlausibilityParams, implausibility
@@ -96,8 +102,10 @@ class VehicleInputStage:
         transmitting: bool,
         selector: TrackSelectorParams | None = None,
         lead_filter: LeadFilterParams | None = None,
+        lead_consistency: LeadConsistencyParams | None = None,
     ) -> None:
         self.codec = codec
+        self._lead_params = lead_consistency or LeadConsistencyParams()
         profile = codec.profile
         self._transmitting = transmitting
         self.frames_accepted = 0
@@ -137,8 +145,20 @@ class VehicleInputStage:
         self._scan_t_s = _NAN
         self._lead_t_s = _NAN
         self._filter: LeadFilterState | None = None
-        # the tracks' lead sample: gap, rel speed, rel accel, time, another object
-        self._sample: tuple[float, float, float, float, bool] = (0.0, 0.0, 0.0, _NAN, False)
+        self.lead_track: LeadTrack = EMPTY_TRACK  # the lead-consistency rule's track
+        # the same rule on each radar slot's own reports (a slot confirmed by it: the lead at
+        # once when the selector picks it as a new object)
+        self.slot_tracks: dict[int, LeadTrack] = {}
+        # the tracks' lead sample: gap, rel speed, rel accel, time, another object, its
+        # slot's reports confirmed
+        self._sample: tuple[float, float, float, float, bool, bool] = (
+            0.0,
+            0.0,
+            0.0,
+            _NAN,
+            False,
+            False,
+        )
 
     @property
     def implausible_reason(self) -> str | None:
@@ -167,6 +187,11 @@ class VehicleInputStage:
     def _select(self, t_s: float) -> None:
         values = self.receiver.inputs()
         scan = self._scan_tracks
+        slots = self.slot_tracks
+        p = self._lead_params
+        for t in scan.values():
+            old = EMPTY_TRACK if t.new_track else slots.get(t.index, EMPTY_TRACK)
+            slots[t.index] = update_track(p, old, t.valid, t.gap_m, t.rel_speed_mps, 0.0, t_s)
         tracks = [
             RadarTrack(t.index, t.gap_m, t.lateral_m, t.rel_speed_mps, t.valid, t.new_track)
             for t in (scan[i] for i in sorted(scan))
@@ -181,7 +206,8 @@ class VehicleInputStage:
         if lead is not None:  # a report of the lead in this scan (coasting: no new sample)
             new = sel.reason == "new_lead"
             a0 = sel.rel_accel_mps2 if new else 0.0
-            self._sample = (lead.gap_m, lead.rel_speed_mps, a0, t_s, new)
+            own = slots.get(lead.index, EMPTY_TRACK).confirmed
+            self._sample = (lead.gap_m, lead.rel_speed_mps, a0, t_s, new, own)
         self._scan_tracks = {}
         self._scan_pending = False
 
@@ -203,23 +229,42 @@ class VehicleInputStage:
         else:
             self._filter = update(p, self._filter, now_s, gap, rel_v)
 
-    def _lead(self, now_s: float) -> tuple[bool, float, float, float, float, bool]:
-        """(valid, gap, rel speed, rel accel, sample time, another object) of the lead."""
+    def _lead(self, now_s: float) -> tuple[bool, float, float, float, float, bool, bool]:
+        """(valid, gap, rel speed, rel accel, sample time, another object, retracted) of the
+        lead the core is to use: the path's lead sample through the one lead-consistency
+        rule (:func:`aebd.core.lead_consistency.gate_lead`, as on the ICD bus): the sample
+        itself on a confirmed track, else the confirmed track's last sample, else no lead."""
+        valid, gap, rel_v, rel_a, t, new, pre = self._path_lead(now_s)
+        # a new object whose slot confirmed it by the same rule needs no second confirmation
+        track, use = gate_lead(self._lead_params, self.lead_track, valid, gap, rel_v, rel_a, t, pre)
+        self.lead_track = track
+        if use is None:
+            return False, 0.0, 0.0, 0.0, t, False, track.retracted
+        if track.confirmed:  # the latest sample: another object at a hand-over or a switch
+            return True, gap, rel_v, rel_a, t, new or track.switched, track.retracted
+        return True, use.gap_m, use.rel_speed_mps, use.rel_accel_mps2, use.time_s, False, False
+
+    def _path_lead(self, now_s: float) -> tuple[bool, float, float, float, float, bool, bool]:
+        """(valid, gap, rel speed, rel accel, sample time, another object, a new object
+        already confirmed by its own slot's reports) of the lead as this car's radar path
+        finds it (the selected track, or the one-object message)."""
         if self._track_messages:
             sel = self.selection
             if sel is None or not sel.lead_valid:
                 t = sel.sample_time_s if sel is not None else now_s
-                return False, 0.0, 0.0, 0.0, t, False
+                return False, 0.0, 0.0, 0.0, t, False, False
+            own = self._sample[5] and sel.reason == "new_lead"
             if not self._estimating:  # the selector's filter: its estimate at the scan
                 rel_a = _clamp_accel(sel.rel_accel_mps2)
-                return True, sel.gap_m, sel.rel_speed_mps, rel_a, sel.sample_time_s, False
-            gap, rel_v, rel_a, t, new = self._sample
-            return True, gap, rel_v, _clamp_accel(rel_a), t, new
+                t = sel.sample_time_s
+                return True, sel.gap_m, sel.rel_speed_mps, rel_a, t, False, own
+            gap, rel_v, rel_a, t, new, own = self._sample
+            return True, gap, rel_v, _clamp_accel(rel_a), t, new, new and own
         values = self.receiver.inputs()
         valid = bool(values.get("lead_valid", False))
         t = self._lead_t_s if self._lead_t_s == self._lead_t_s else now_s
         if not valid:
-            return False, 0.0, 0.0, 0.0, t, False
+            return False, 0.0, 0.0, 0.0, t, False, False
         gap = float(values.get("lead_gap_m", 0.0))
         rel_v = float(values.get("lead_rel_speed_mps", 0.0))
         if self._accel_from_bus:
@@ -228,7 +273,7 @@ class VehicleInputStage:
             rel_a = self._filter.rel_accel_mps2
         else:
             rel_a = 0.0
-        return True, gap, rel_v, _clamp_accel(rel_a), t, False
+        return True, gap, rel_v, _clamp_accel(rel_a), t, False, False
 
     def core_params(
         self, params: ControllerParams, given: frozenset[str] = frozenset()
@@ -281,9 +326,11 @@ class VehicleInputStage:
             inputs = replace(inputs, fault_flags=flags | _IMPLAUSIBLE)
         return inputs
 
-    def _build(self, flags: int, lead: tuple[bool, float, float, float, float, bool]) -> Inputs:
+    def _build(
+        self, flags: int, lead: tuple[bool, float, float, float, float, bool, bool]
+    ) -> Inputs:
         v = self.receiver.inputs()
-        valid, gap, rel_v, rel_a, lead_t, new_object = lead
+        valid, gap, rel_v, rel_a, lead_t, new_object, retracted = lead
         return Inputs(
             lead_valid=valid,
             gap_m=gap,
@@ -306,6 +353,7 @@ class VehicleInputStage:
             aeb_switch_on=bool(v.get("aeb_switch_on", True)),
             fault_flags=flags,
             lead_new_object=new_object,
+            lead_retracted=retracted,
         )
 
     def reconfigure(
@@ -314,8 +362,10 @@ class VehicleInputStage:
         rolling_radius_m: float,
         lead_consistency: LeadConsistencyParams | None = None,
     ) -> None:
-        """New plausibility margins from the next cycle on (the profile's own rolling
-        radius stays: it is the car's)."""
+        """New plausibility margins and lead-consistency bounds from the next cycle on (the
+        profile's own rolling radius stays: it is the car's)."""
+        if lead_consistency is not None:
+            self._lead_params = lead_consistency
         self._params = plausibility
         self._plausibility = PlausibilityFilter(plausibility)
         self._last = None  # the reason depends on the margins

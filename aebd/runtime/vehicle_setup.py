@@ -50,7 +50,12 @@ def vehicle_stages(
     car's own ECU sends them). ``bus_clock``: a simulation; the ICD's AEB_STATUS is sent for
     the bench where the profile has no status message."""
     codec = ProfileCodec(profile)
-    inputs = VehicleInputStage(codec, config.plausibility, transmitting=transmitting)
+    inputs = VehicleInputStage(
+        codec,
+        config.plausibility,
+        transmitting=transmitting,
+        lead_consistency=config.lead_consistency,
+    )
     return inputs, VehicleOutputStage(codec, db, icd_status=bus_clock)
 
 

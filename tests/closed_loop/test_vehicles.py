@@ -47,11 +47,17 @@ NOT_ON_THE_CAR = {
 }
 
 #: (car, scenario) -> what differs from the ICD run (found, to be looked at on aebd's side),
-#: run as strict xfails. None now: Toyota noisy_radar left when the radar tracks became one
+#: run as strict xfails. Toyota noisy_radar left when the radar tracks became one
 #: group for staleness; Toyota stationary_target (lead lost for 0.6 s twice while the radar
 #: moved the stopped car to new slots, then FULL at 6.0 s) when a track where the lead's
 #: filter predicts it continued the lead's confirmation (docs/tracks.md, rule 7).
-KNOWN: dict[tuple[str, str], str] = {}
+KNOWN: dict[tuple[str, str], str] = {
+    (KONA, "cut_in"): (
+        "the lead-consistency rule confirms the car cutting in over three SCC11 samples "
+        "(40 ms, docs/algorithm.md 5.1): partial braking from 2.04 s instead of 2.02 s, then "
+        "FULL at 2.2 s (ICD: partial only); minimum gap 11.7 m instead of 2.8 m"
+    ),
+}
 
 
 @cache

@@ -14,6 +14,7 @@ from aebd.core.lead_consistency import (
     LeadTrack,
     TrackPoint,
     consistent,
+    gate_lead,
     lead_for_core,
     update_track,
 )
@@ -133,3 +134,71 @@ def test_jumps_beyond_the_bounds_are_inconsistent(jump_gap_m: float, jump_v_mps:
 def test_bad_parameters_are_rejected(field: str, value: object) -> None:
     with pytest.raises(ParameterError, match=field):
         LeadConsistencyParams(**{field: value})  # type: ignore[arg-type]
+
+
+def _ghost_then(track: LeadTrack, t0: float, n: int, gap0: float, v: float) -> LeadTrack:
+    """``n`` samples of a consistent ghost at ``gap0`` closing at ``v`` from ``t0`` (20 Hz)."""
+    for i in range(n):
+        track = update_track(P, track, True, gap0 + v * 0.05 * i, v, 0.0, t0 + 0.05 * i)
+    return track
+
+
+def test_a_ghost_confirmed_then_back_where_the_lead_was_is_retracted_at_once() -> None:
+    """A ghost consistent over confirm_samples (at 20 Hz) becomes the lead; the next sample
+    puts the object back on the track it displaced: that track is the lead again at once,
+    ``retracted`` and ``switched`` (another object than the sample before)."""
+    real = [(i * 0.05, 40.0 - 2.0 * i * 0.05, -2.0) for i in range(10)]
+    track = feed(EMPTY_TRACK, real)[-1]
+    ghost = _ghost_then(track, 0.5, 3, 8.0, -15.0)
+    assert ghost.confirmed and ghost.switched and not ghost.retracted
+    assert ghost.main is not None and ghost.main.gap_m == pytest.approx(8.0 - 15.0 * 0.1)
+    assert ghost.displaced is not None and ghost.displaced.gap_m == pytest.approx(40.0 - 0.9)
+    t = 0.5 + 0.15
+    back = update_track(P, ghost, True, 40.0 - 2.0 * t, -2.0, 0.0, t)
+    assert back.confirmed and back.retracted and back.switched
+    assert back.main is not None and back.main.gap_m == pytest.approx(40.0 - 2.0 * t)
+    assert back.displaced is None
+    on = update_track(P, back, True, 40.0 - 2.0 * (t + 0.05), -2.0, 0.0, t + 0.05)
+    assert on.confirmed and not on.retracted and not on.switched
+
+
+def test_a_new_lead_that_vanishes_within_the_window_is_retracted() -> None:
+    """Confirmed from nothing, then LEAD_VALID 0 within retract_window_s: retracted; the
+    same after the window: a lead simply lost."""
+    for lost_after_s, retracted in ((0.1, True), (P.retract_window_s + 0.1, False)):
+        track = _ghost_then(EMPTY_TRACK, 0.0, 3, 10.0, -5.0)
+        assert track.confirmed and track.switched
+        n = round(lost_after_s / 0.05)
+        track = _ghost_then(track, 0.15, n, 10.0 - 5.0 * 0.15, -5.0)
+        gone = update_track(P, track, False, 0.0, 0.0, 0.0, 0.15 + 0.05 * n)
+        assert gone.main is None and gone.retracted is retracted, lost_after_s
+
+
+def test_a_real_cut_in_stays_the_lead_after_the_window() -> None:
+    """A cut-in consistent past retract_window_s: the old lead's track is forgotten, so a
+    sample where the old lead would be is no retraction but a candidate again."""
+    real = [(i * 0.05, 60.0, 0.0) for i in range(10)]
+    track = feed(EMPTY_TRACK, real)[-1]
+    cut = _ghost_then(track, 0.5, 14, 18.0, -1.0)  # 0.65 s of a consistent cut-in
+    assert cut.confirmed and cut.displaced is None
+    old = update_track(P, cut, True, 60.0, 0.0, 0.0, 0.5 + 0.05 * 14)
+    assert not old.confirmed and not old.retracted
+
+
+def test_gate_lead_gives_the_core_only_confirmed_samples() -> None:
+    """The one function every input path calls: the latest sample when confirmed, the
+    confirmed track's last one while a jump is unconfirmed, nothing for a new object."""
+    track = EMPTY_TRACK
+    uses = []
+    for i in range(4):
+        track, use = gate_lead(P, track, True, 30.0 - 0.1 * i, -2.0, 0.0, 0.05 * i)
+        uses.append(use)
+    assert uses[:2] == [None, None] and uses[2] is not None and uses[2].time_s == 0.1
+    track, use = gate_lead(P, track, True, 2.0, -20.0, 0.0, 0.2)  # one corrupted sample
+    assert use is not None and use.time_s == 0.05 * 3 and use.gap_m == pytest.approx(29.7)
+    same, again = gate_lead(P, track, True, 2.0, -20.0, 0.0, 0.2)  # the same sample again
+    assert same is track and again == use
+    track, use = gate_lead(P, track, True, 29.5, -2.0, 0.0, 0.25)
+    assert use is not None and use.time_s == 0.25 and track.confirmed
+    track, use = gate_lead(P, track, False, 0.0, 0.0, 0.0, 0.3)
+    assert use is None and track.main is None
