@@ -1,6 +1,18 @@
 """Fuzz campaign: a million invalid frames against the daemon; prints what it did.
 
     .venv/bin/python bench/bench_fuzz.py [--frames 1000000] [--per-tick 8] [--seed 1]
+    .venv/bin/python bench/bench_fuzz.py --vehicle toyota_rav4_2017|hyundai_kona_ev_2019
+        [--seconds 300] [--seed 1]
+
+``--vehicle``: the car path instead (issue 23, :mod:`tests.fuzz.vehicle_campaign`): aebd on
+the car's profile in lockstep in process, a steady following, one genuine frame in five
+preceded by an invalid one aimed at its message (checksum-valid garbage in the radar's
+track or SCC11 frames, truncated frames, counter jumps: :mod:`hil_sim.hostile_vehicle`) and
+foreign ids at 2,000 frames/s on every channel, for ``--seconds`` of bus time; then clean
+traffic until STANDBY without faults. Printed: frames by kind, ticks answered, brake
+commands (any is caused by frames a consistent world could not produce), samples the
+lead-consistency rule did not take, ticks without a lead, fault bits, recovery, wall time,
+RSS.
 
 The daemon (``BusClockServer`` with the ICD's receive filters, which ``BusIO`` applies
 itself) and a simulator side share an in-process PairBus, in lockstep: per 2 ms tick the
@@ -38,6 +50,7 @@ from aebd.runtime.bus_clock import BusClockServer
 from aebd.runtime.cycle import ControlCycle
 from hil_sim.hostile import HostileNode
 from hil_sim.pairbus import PairBus
+from tests.fuzz.vehicle_campaign import Campaign as CarCampaign
 from tools import steady_following
 
 DB = load_database()
@@ -118,17 +131,61 @@ class Campaign:
         return out is not None and out.state is AebState.STANDBY and self.cycle.fault_flags == 0
 
 
+def _vehicle(car: str, seconds: float, seed: int, counter: _LineCounter) -> None:
+    c = CarCampaign(car, seed)
+    rss0 = _rss_mb()
+    t0 = time.perf_counter()
+    c.run(0.5, on=False)
+    out = c.bench.cycle.last_outputs
+    assert out is not None and out.state is AebState.STANDBY, "did not settle"
+    chunk = 10.0
+    done = 0.0
+    while done < seconds:
+        c.run(min(chunk, seconds - done), on=True)
+        done += chunk
+        print(f"  {min(done, seconds):>6.0f} s of bus time, {c.brakes} brake commands", flush=True)
+    recover = 0
+    while recover < 5000:
+        out = c.bench.cycle.last_outputs
+        if out is not None and out.state is AebState.STANDBY and c.bench.cycle.fault_flags == 0:
+            break
+        c.run(0.002, on=False)
+        recover += 1
+    wall = time.perf_counter() - t0
+    made = c.node.made
+    ticks = round((0.5 + seconds) / 0.002) + recover
+    print(f"vehicle {car}, seed {seed}: {seconds:.0f} s of bus time under attack")
+    print("invalid frames: " + ", ".join(f"{k} {n}" for k, n in sorted(made.items())))
+    roles = len(c.bench.profile.channels)
+    print(f"  ({made['foreign_id'] / seconds:,.0f} foreign frames/s over {roles} channel(s))")
+    print(f"ticks: {ticks}, answered: {c.answered}")
+    print(f"brake commands from invalid data: {c.brakes}")
+    print(f"samples the lead-consistency rule did not take: {c.rejected()}")
+    print(f"ticks without a lead while under attack: {c.lead_lost}")
+    print(f"fault bits seen: {c.flags_seen:#04x} ({fault_names(c.flags_seen)})")
+    state = "STANDBY, no faults" if recover < 5000 else "NOT recovered"
+    print(f"recovery after the campaign: {recover} ticks ({recover * 2} ms), {state}")
+    print(f"daemon log lines: {sum(counter.lines.values())}")
+    print(f"wall time: {wall:.1f} s; RSS: {rss0:.1f} MB at start, {_rss_mb():.1f} MB at the end")
+    c.bench.close()
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=1_000_000, help="invalid frames to send")
     ap.add_argument("--per-tick", type=int, default=8, help="invalid frames per 2 ms tick")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--vehicle", help="fuzz this car profile's path instead (issue 23)")
+    ap.add_argument("--seconds", type=float, default=300.0, help="--vehicle: bus time (s)")
     args = ap.parse_args()
     counter = _LineCounter()
     aebd_log = logging.getLogger("aebd")
     aebd_log.addHandler(counter)
     aebd_log.setLevel(logging.INFO)
     aebd_log.propagate = False
+    if args.vehicle:
+        _vehicle(args.vehicle, args.seconds, args.seed, counter)
+        return
     c = Campaign(args.seed)
     rss0 = _rss_mb()
     t0 = time.perf_counter()

@@ -18,6 +18,16 @@ CYCLE_OVERRUNS), the statuses in FAULT and the fault bits seen, brake requests, 
 sender's own lateness, and with stalls the time from silence to the first FAULT status and
 from the sensors' return to the first STANDBY status. udp_multicast may lose a datagram
 now and then: a lost status shows as one 40 ms gap.
+
+With ``--vehicle NAME`` (issue 23) the daemon runs on that car's profile (``aebd run
+--vehicle NAME --clock monotonic --transmit``, one udp_multicast group per channel role):
+the sender keeps each of the car's messages at its own period (a steady following, the lead
+at 60 m: no threat), puts an invalid frame of :mod:`hil_sim.hostile_vehicle` before one
+genuine frame in ``1 / --hostile-rate`` (checksum-valid garbage in the radar's track or
+SCC11 frames, truncated frames, counter jumps) and adds ``--foreign-rate`` foreign frames/s
+on *every* channel. A car sends no AEB_STATUS in real time: printed are the daemon's RSS,
+the car's command frames received (their gaps) and the brake requests among them (any is
+caused by invalid frames).
 """
 
 from __future__ import annotations
@@ -44,6 +54,10 @@ from aebd.codec import (
     load_database,
 )
 from aebd.icd import fault_names
+from aebd.vehicles import load_profile
+from aebd.vehicles.codec import ProfileCodec
+from hil_sim.hostile_vehicle import CarHostileNode
+from tests.runtime.vehicle_bench import World, due_messages, periods_ticks, sensor_values
 from tools import steady_following
 from tools.udp_daemon import aebd_run_argv, random_group
 
@@ -62,17 +76,14 @@ def _rss_mb(pid: int) -> float | None:
     return None
 
 
-def _listen(group: str, port: int, stop_at: float, conn: Connection) -> None:
-    """Child process: record (monotonic time, id, payload) of our two ids until stop_at."""
+def _listen(group: str, port: int, ids: list[int], stop_at: float, conn: Connection) -> None:
+    """Child process: record (monotonic time, id, payload) of the ``ids`` until stop_at."""
     bus = can.Bus(
         interface="udp_multicast",
         channel=group,
         port=port,
         hop_limit=0,
-        can_filters=[
-            {"can_id": 0x200, "can_mask": 0x7FF, "extended": False},
-            {"can_id": 0x210, "can_mask": 0x7FF, "extended": False},
-        ],
+        can_filters=[{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in ids],
     )
     out: list[tuple[float, int, bytes]] = []
     try:
@@ -81,12 +92,154 @@ def _listen(group: str, port: int, stop_at: float, conn: Connection) -> None:
                 m = bus.recv(0.05)
             except can.CanError:
                 continue
-            if m is not None and not m.is_extended_id:
+            if m is not None and not m.is_extended_id and m.arbitration_id in ids:
                 out.append((time.monotonic(), m.arbitration_id, bytes(m.data)))
     finally:
         bus.shutdown()
     conn.send(out)
     conn.close()
+
+
+def _pace(deadline_ns: int, late_ns: list[int]) -> float:
+    """Sleep until the tick's absolute deadline (or note how late it is); the time (s)."""
+    now_ns = time.monotonic_ns()
+    if deadline_ns > now_ns:
+        time.sleep((deadline_ns - now_ns) / 1e9)
+    else:
+        late_ns.append(now_ns - deadline_ns)
+    return time.monotonic()
+
+
+def _note_rss(pid: int, rss: list[tuple[float, float]], t_s: float, show: bool) -> None:
+    """The daemon's RSS at ``t_s`` (s from the start) into ``rss``, printed if ``show``."""
+    mb = _rss_mb(pid)
+    if mb is not None:
+        rss.append((t_s, mb))
+        if show:
+            print(f"  t={t_s:6.0f} s  daemon RSS {mb:.1f} MB", flush=True)
+
+
+def _stop(
+    proc: subprocess.Popen[bytes], parent: Connection, listener: mp.Process
+) -> list[tuple[float, int, bytes]]:
+    """The listener's records; the daemon stopped (SIGTERM, killed after 10 s)."""
+    records: list[tuple[float, int, bytes]] = (
+        parent.recv() if listener.is_alive() or parent.poll(5.0) else []
+    )
+    listener.join(5.0)
+    proc.send_signal(signal.SIGTERM)
+    try:
+        proc.wait(10.0)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+    return records
+
+
+def _vehicle_soak(args: argparse.Namespace) -> None:
+    profile = load_profile(args.vehicle)
+    car = ProfileCodec(profile)
+    roles = sorted(profile.channels)
+    _, port = random_group()
+    groups = {role: random_group()[0] for role in roles}
+    tx_role = next(iter({profile.messages[o.message].channel for o in profile.outputs.values()}))
+    tx_ids = sorted(i for r, i in car.output_ids() if r == tx_role)
+    tmp = Path(tempfile.mkdtemp(prefix="aebd-soak-"))
+    config = tmp / "aebd.toml"
+    config.write_text('[runtime]\nlog_level = "warning"\n')
+    daemon_log = (tmp / "aebd.stderr").open("w")
+    cmd = [*aebd_run_argv(groups[roles[0]], port), "--vehicle", args.vehicle, "--transmit"]
+    cmd += ["--config", str(config), "--clock", "monotonic", "--bus-arg", "hop_limit=0"]
+    for role in roles:
+        cmd += ["--channel-map", f"{role}={groups[role]}"]
+    proc = subprocess.Popen([*cmd, *args.daemon_arg], stdout=subprocess.DEVNULL, stderr=daemon_log)
+    time.sleep(3.0)
+    start = time.monotonic()
+    stop_at = start + args.seconds
+    parent, child = mp.Pipe(duplex=False)
+    listener = mp.Process(
+        target=_listen,
+        args=(groups[tx_role], port, tx_ids, stop_at + 0.5, child),
+        daemon=True,
+    )
+    listener.start()
+    buses = {
+        r: can.Bus(interface="udp_multicast", channel=groups[r], port=port, hop_limit=0)
+        for r in roles
+    }
+    node = CarHostileNode(ProfileCodec(profile), args.seed, args.hostile_rate)
+    world = World(lead_gap_m=60.0)
+    periods = periods_ticks(profile)
+    values = sensor_values(profile, world)
+    per_tick = args.foreign_rate * PERIOD_NS / 1e9
+    foreign_due = 0.0
+    rss: list[tuple[float, float]] = []
+    next_rss = start
+    late_ns: list[int] = []
+    sent = hostile = 0
+    t0 = time.monotonic_ns()
+    k = 0
+    print(
+        f"soak: {args.vehicle}, {args.seconds:g} s, foreign {args.foreign_rate}/s on each of "
+        f"{len(roles)} channel(s), hostile rate {args.hostile_rate}, daemon pid {proc.pid}",
+        flush=True,
+    )
+
+    def send(role: str, frame_id: int, data: bytes) -> None:
+        buses[role].send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
+
+    try:
+        while True:
+            now = _pace(t0 + k * PERIOD_NS, late_ns)
+            if now >= stop_at or proc.poll() is not None:
+                break
+            for name, role, frame_id, track in due_messages(car, world, periods, k):
+                data = car.encode_sensor(name, values, track=track).data
+                for bad in node.precede(role, frame_id, data):
+                    send(*bad)
+                    hostile += 1
+                send(role, frame_id, data)
+                sent += 1
+            foreign_due += per_tick
+            while foreign_due >= 1.0:
+                foreign_due -= 1.0
+                for role in roles:
+                    send(*node.foreign(role))
+            if now >= next_rss:
+                _note_rss(proc.pid, rss, now - start, True)
+                next_rss += args.rss_every
+            k += 1
+    finally:
+        _note_rss(proc.pid, rss, time.monotonic() - start, False)
+        records = _stop(proc, parent, listener)
+        for bus in buses.values():
+            bus.shutdown()
+        daemon_log.close()
+    steady = [(t, i, d) for t, i, d in records if start + 1.0 <= t <= stop_at]
+    brakes = 0
+    gaps_ms: list[float] = []
+    for frame_id in tx_ids:
+        times = [t for t, i, _d in steady if i == frame_id]
+        gaps_ms += [(b - a) * 1e3 for a, b in itertools.pairwise(times)]
+    for _t, i, d in records:
+        decoded = car.decode_command(tx_role, i, d)
+        if decoded is not None and (decoded.active or decoded.pressure_mpa > 0.0):
+            brakes += 1
+    print(
+        f"sender: {sent} genuine frames, {hostile} invalid ({dict(node.made)}), "
+        f"late ticks {len(late_ns)}, max late {max(late_ns, default=0) / 1e6:.1f} ms"
+    )
+    print("daemon RSS (MB): " + ", ".join(f"{t:.0f} s {r:.1f}" for t, r in rss))
+    print(
+        f"command frames received: {len(records)} ({len(tx_ids)} ids); gaps p50 "
+        f"{_pct(gaps_ms, 0.5):.2f} ms, p99 {_pct(gaps_ms, 0.99):.2f} ms, max "
+        f"{max(gaps_ms, default=0):.2f} ms"
+    )
+    print(f"brake requests: {brakes}")
+    tail = (tmp / "aebd.stderr").read_text().strip().splitlines()
+    print(
+        f"daemon exit {proc.returncode}; stderr lines: {len(tail)}"
+        + (f"; last: {tail[-1]}" if tail else "")
+    )
 
 
 def _pct(values: list[float], q: float) -> float:
@@ -104,7 +257,13 @@ def main() -> None:
     ap.add_argument("--stall-ms", type=float, default=200.0)
     ap.add_argument("--rss-every", type=float, default=30.0)
     ap.add_argument("--daemon-arg", action="append", default=[], help="extra aebd run arg")
+    ap.add_argument("--vehicle", help="soak this car profile's path instead (issue 23)")
+    ap.add_argument("--hostile-rate", type=float, default=0.2, help="--vehicle: invalid/genuine")
+    ap.add_argument("--seed", type=int, default=1)
     args = ap.parse_args()
+    if args.vehicle:
+        _vehicle_soak(args)
+        return
 
     group, port = random_group()
     tmp = Path(tempfile.mkdtemp(prefix="aebd-soak-"))
@@ -119,7 +278,9 @@ def main() -> None:
     start = time.monotonic()
     stop_at = start + args.seconds
     parent, child = mp.Pipe(duplex=False)
-    listener = mp.Process(target=_listen, args=(group, port, stop_at + 0.5, child), daemon=True)
+    listener = mp.Process(
+        target=_listen, args=(group, port, [0x200, 0x210], stop_at + 0.5, child), daemon=True
+    )
     listener.start()
 
     bus = can.Bus(interface="udp_multicast", channel=group, port=port, hop_limit=0)
@@ -143,13 +304,7 @@ def main() -> None:
     )
     try:
         while True:
-            deadline = t0 + k * PERIOD_NS
-            now_ns = time.monotonic_ns()
-            if deadline > now_ns:
-                time.sleep((deadline - now_ns) / 1e9)
-            else:
-                late_ns.append(now_ns - deadline)
-            now = time.monotonic()
+            now = _pace(t0 + k * PERIOD_NS, late_ns)
             if now >= stop_at:
                 break
             if proc.poll() is not None:
@@ -184,25 +339,12 @@ def main() -> None:
                 bus.send(fm)
                 foreign += 1
             if now >= next_rss:
-                r = _rss_mb(proc.pid)
-                if r is not None:
-                    rss.append((now - start, r))
-                    print(f"  t={now - start:6.0f} s  daemon RSS {r:.1f} MB", flush=True)
+                _note_rss(proc.pid, rss, now - start, True)
                 next_rss += args.rss_every
             k += 1
     finally:
-        r = _rss_mb(proc.pid)
-        if r is not None:
-            rss.append((time.monotonic() - start, r))
-        records: list[tuple[float, int, bytes]] = (
-            parent.recv() if listener.is_alive() or parent.poll(5.0) else []
-        )
-        listener.join(5.0)
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(10.0)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+        _note_rss(proc.pid, rss, time.monotonic() - start, False)
+        records = _stop(proc, parent, listener)
         bus.shutdown()
         daemon_log.close()
 

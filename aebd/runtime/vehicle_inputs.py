@@ -146,8 +146,8 @@ class VehicleInputStage:
         self._lead_t_s = _NAN
         self._filter: LeadFilterState | None = None
         self.lead_track: LeadTrack = EMPTY_TRACK  # the lead-consistency rule's track
-        # the same rule on each radar slot's own reports (a slot confirmed by it: the lead at
-        # once when the selector picks it as a new object)
+        # the same rule on each radar slot's own reports (an object its slot confirmed is the
+        # lead at once when the selector picks it)
         self.slot_tracks: dict[int, LeadTrack] = {}
         # the tracks' lead sample: gap, rel speed, rel accel, time, another object, its
         # slot's reports confirmed
@@ -235,7 +235,8 @@ class VehicleInputStage:
         rule (:func:`aebd.core.lead_consistency.gate_lead`, as on the ICD bus): the sample
         itself on a confirmed track, else the confirmed track's last sample, else no lead."""
         valid, gap, rel_v, rel_a, t, new, pre = self._path_lead(now_s)
-        # a new object whose slot confirmed it by the same rule needs no second confirmation
+        # an object its slot confirmed by the same rule needs no second confirmation (a
+        # hand-over, or the lead back after a scan without one)
         track, use = gate_lead(self._lead_params, self.lead_track, valid, gap, rel_v, rel_a, t, pre)
         self.lead_track = track
         if use is None:
@@ -245,7 +246,7 @@ class VehicleInputStage:
         return True, use.gap_m, use.rel_speed_mps, use.rel_accel_mps2, use.time_s, False, False
 
     def _path_lead(self, now_s: float) -> tuple[bool, float, float, float, float, bool, bool]:
-        """(valid, gap, rel speed, rel accel, sample time, another object, a new object
+        """(valid, gap, rel speed, rel accel, sample time, another object, the object
         already confirmed by its own slot's reports) of the lead as this car's radar path
         finds it (the selected track, or the one-object message)."""
         if self._track_messages:
@@ -253,13 +254,12 @@ class VehicleInputStage:
             if sel is None or not sel.lead_valid:
                 t = sel.sample_time_s if sel is not None else now_s
                 return False, 0.0, 0.0, 0.0, t, False, False
-            own = self._sample[5] and sel.reason == "new_lead"
             if not self._estimating:  # the selector's filter: its estimate at the scan
                 rel_a = _clamp_accel(sel.rel_accel_mps2)
                 t = sel.sample_time_s
-                return True, sel.gap_m, sel.rel_speed_mps, rel_a, t, False, own
+                return True, sel.gap_m, sel.rel_speed_mps, rel_a, t, False, self._sample[5]
             gap, rel_v, rel_a, t, new, own = self._sample
-            return True, gap, rel_v, _clamp_accel(rel_a), t, new, new and own
+            return True, gap, rel_v, _clamp_accel(rel_a), t, new, own
         values = self.receiver.inputs()
         valid = bool(values.get("lead_valid", False))
         t = self._lead_t_s if self._lead_t_s == self._lead_t_s else now_s
