@@ -257,17 +257,9 @@ def _zones(
     if prev == FULL:
         if inputs.lead_retracted:
             # The object FULL braked for proved inconsistent (docs/algorithm.md 5.1): FULL's
-            # reason is gone, so it ends at once, through the release, unless what the radar
-            # reports now is an emergency (or a braking) of its own.
-            if ttc_s < alg.ttc_emerg_s:
-                _full(params, k)
-            elif ttc_s < alg.ttc_brake_s:
-                _new_plan(params, st, k, inputs, now_s, ttc_s, ttc_slope, history)
-            else:
-                _start_ramp(params, st, k, now_s)
-                k.state, k.reason = RELEASE, "lead_retracted"
-            return
-        if not inputs.lead_valid:
+            # reason is gone, so it ends at once, through the release (below).
+            exit_reason = "lead_retracted"
+        elif not inputs.lead_valid:
             exit_reason = "no_lead"
         elif inputs.rel_speed_mps > 0.0:
             exit_reason = "rel_speed>0"
@@ -283,6 +275,9 @@ def _zones(
             _full(params, k)
         elif ttc_s < alg.ttc_brake_s:
             _new_plan(params, st, k, inputs, now_s, ttc_s, ttc_slope, history)
+        elif inputs.lead_retracted:  # the release, from FULL's pressure (a step: as it is)
+            _eval_ramp(params, k, _release_cubic(params, st.pressure_1_mpa), now_s, now_s)
+            k.state, k.reason = RELEASE, exit_reason
         else:
             k.state, k.reason = STANDBY, exit_reason
         return
