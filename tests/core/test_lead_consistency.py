@@ -202,3 +202,18 @@ def test_gate_lead_gives_the_core_only_confirmed_samples() -> None:
     assert use is not None and use.time_s == 0.25 and track.confirmed
     track, use = gate_lead(P, track, False, 0.0, 0.0, 0.0, 0.3)
     assert use is None and track.main is None
+
+
+def test_a_preconfirmed_object_is_the_lead_at_once() -> None:
+    """``preconfirmed`` (the path confirmed the object itself, e.g. its radar slot by this
+    rule): a new lead from nothing, and another object replacing the track, are used at once
+    and flagged ``switched``; the displaced track is kept for a retraction."""
+    track, use = gate_lead(P, EMPTY_TRACK, True, 30.0, -2.0, 0.0, 0.0, preconfirmed=True)
+    assert track.confirmed and track.switched and use is not None and use.gap_m == 30.0
+    track = feed(track, [(0.05 * i, 30.0 - 0.1 * i, -2.0) for i in range(1, 4)])[-1]
+    track, use = gate_lead(P, track, True, 12.0, -1.0, 0.0, 0.2, preconfirmed=True)
+    assert track.confirmed and track.switched and use is not None and use.gap_m == 12.0
+    assert track.displaced is not None and track.displaced.gap_m == pytest.approx(29.7)
+    one = feed(EMPTY_TRACK, [(0.0, 30.0, -2.0)])[-1]
+    plain, held = gate_lead(P, one, True, 12.0, -1.0, 0.0, 0.05)
+    assert not plain.confirmed and held is None  # not preconfirmed: a candidate, no lead
