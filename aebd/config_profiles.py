@@ -24,7 +24,18 @@ PROFILES: Final[Mapping[str, Mapping[str, Mapping[str, object]]]] = {
     "paper": {
         # The raw radar samples whatever the radar (the paper's path, docs/algorithm.md 1-9):
         # no lead-state estimator, so none of the filtered path's comfort shaping (10.4).
-        "estimator": {"mode": "off"},
+        "estimator": {
+            "mode": "off",
+            # ... and none of the comfort shaping of docs/algorithm.md 10.4 (issue 26: on
+            # every path since), nor the FULL rule of 10.3
+            "drive_torque_feedforward": False,
+            "partial_max_jerk_mps3": 0.0,
+            "rate_continuous_plans": False,
+            "partial_max_decel_mps2": 0.0,
+        },
+        # The lead's acceleration bounded by the window's observations (3.2), a braking
+        # ramp in progress held at its current level (issue 26: predicted to go on)
+        "algorithm": {"lead_braking_ramp": False},
     },
 }
 

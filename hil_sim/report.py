@@ -17,6 +17,13 @@ sub-band wiggles do not count); a braking that rises then releases has one.
 ``RATE_WINDOW_TICKS`` (50 ms: the 0.01 MPa quantum of AEB_BRAKE_CMD makes a tick-to-tick
 rate 0 or 5 MPa/s) outside FULL (a step by design: windows touching a FULL tick are
 excluded).
+
+The mechanism of partial braking (issue 26), not its label: ``partial_first_pressure_s`` is
+the time from the first PARTIAL_RECOVERY status to the first nonzero partial command (mode
+RECOVERY or RELEASE) before FULL (None: partial braking commanded nothing before FULL or the
+run's end); ``pressure_at_full_mpa`` the actual brake pressure on the tick FULL starts (what
+partial braking built; FULL's step acts from the next); ``partial_pressure_share`` the share
+of the ticks in PARTIAL_RECOVERY whose command is nonzero.
 """
 
 from __future__ import annotations
@@ -95,6 +102,31 @@ def peak_partial_pressure_rate_mpaps(
     rate = np.abs(pressure_mpa[w:] - pressure_mpa[:-w]) / (w * dt_s)
     ok = ~touched
     return float(rate[ok].max()) if ok.any() else 0.0
+
+
+def partial_mechanism(
+    t: np.ndarray,
+    states: np.ndarray,
+    mode: np.ndarray,
+    active: np.ndarray,
+    p_cmd: np.ndarray,
+    p_act: np.ndarray,
+) -> tuple[float | None, float | None, float | None]:
+    """(partial_first_pressure_s, pressure_at_full_mpa, partial_pressure_share): see the
+    module docstring."""
+    recovery = states == int(AebState.PARTIAL_RECOVERY)
+    pressing = active & (p_cmd > 0.0)
+    full = (mode == FULL) & active
+    k_full = int(np.flatnonzero(full)[0]) if full.any() else t.size
+    at_full = float(p_act[k_full]) if k_full < t.size else None
+    if not recovery.any():
+        return None, at_full, None
+    k0 = int(np.flatnonzero(recovery)[0])
+    partial_modes = (mode == int(AebMode.RECOVERY)) | (mode == int(AebMode.RELEASE))
+    window = np.flatnonzero(pressing[k0:k_full] & partial_modes[k0:k_full])
+    first = float(t[k0 + int(window[0])] - t[k0]) if window.size else None
+    share = float(np.count_nonzero(recovery & pressing)) / float(np.count_nonzero(recovery))
+    return first, at_full, share
 
 
 def state_per_tick(n_ticks: int, log: RunLog) -> np.ndarray:
@@ -270,6 +302,9 @@ def build_report(sim: Simulation, log: RunLog, include_hex: bool = True) -> dict
     }
     seq = _sequence(states, t)
     gap_vis = a["gap_m"][visible]
+    first_pressure, at_full, share = partial_mechanism(
+        t, states, mode, active, a["pressure_cmd_mpa"], a["pressure_mpa"]
+    )
     rep: dict[str, Any] = {
         "scenario": sc.name,
         "description": sc.description,
@@ -296,6 +331,9 @@ def build_report(sim: Simulation, log: RunLog, include_hex: bool = True) -> dict
         "full_after_partial_s": _round(first_full - first_partial)
         if first_full is not None and first_partial is not None
         else None,
+        "partial_first_pressure_s": _round(first_pressure),
+        "pressure_at_full_mpa": _round(at_full),
+        "partial_pressure_share": _round(share),
         "full_release_s": _round(full_end),
         "gap_lost_full_m": _round(gap_lost),
         "ttc_min_after_full_s": _round(ttc_min_after),

@@ -101,6 +101,7 @@ def fit_lead(
     accel_max_mps2: float,
     fallback_accel_mps2: float,
     bounded: bool = True,
+    braking_ramp: bool = False,
 ) -> LeadExtrapolation:
     """Least-squares polynomial of the history in ``tau = t - t0_s``, clamped on evaluation.
 
@@ -112,6 +113,11 @@ def fit_lead(
     squares on the others), so a plan starts from the measured lead acceleration. Times are
     scaled by the window length for conditioning; a (near-)singular quadratic system falls
     back to the anchored line.
+
+    ``braking_ramp``: a braking build-up still in progress at the newest sample (the
+    accelerations falling, sample after sample, over the last ``d`` seconds by ``D``) is
+    predicted to go on for as long again, so the bound below is ``a_n - D`` instead of the
+    lowest observation (:func:`braking_ramp_drop_mps2`; docs/algorithm.md 3.2).
     """
     times = history.times_s
     accels = history.accels_mps2
@@ -121,7 +127,10 @@ def fit_lead(
     if n == 1:
         return LeadExtrapolation(accels[0], 0.0, 0.0, accel_min_mps2, accel_max_mps2)
     if bounded:  # bound the extrapolation by what was observed (and the parameter clamps)
-        lo = max(accel_min_mps2, min(accels))
+        low = min(accels)
+        if braking_ramp:
+            low = min(low, accels[-1] - braking_ramp_drop_mps2(accels))
+        lo = max(accel_min_mps2, low)
         hi = min(accel_max_mps2, max(accels))
         if hi < lo:  # observations entirely outside the parameter range
             hi = lo
@@ -160,3 +169,14 @@ def fit_lead(
     return LeadExtrapolation(
         a_n + k1 * d + k2 * d * d, k1 + 2.0 * k2 * d, k2, accel_min_mps2, accel_max_mps2
     )
+
+
+def braking_ramp_drop_mps2(accels_mps2: tuple[float, ...]) -> float:
+    """How much the lead's acceleration has fallen over the run of samples that ends at the
+    newest one and never rises (0: the newest sample is not below the one before it)."""
+    i = len(accels_mps2) - 1
+    if i < 1:
+        return 0.0
+    while i > 0 and accels_mps2[i - 1] >= accels_mps2[i]:
+        i -= 1
+    return accels_mps2[i] - accels_mps2[-1]

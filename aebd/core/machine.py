@@ -130,8 +130,8 @@ def _eval_plan(params: ControllerParams, k: _Tick, plan: RecoveryPlan, now_s: fl
     tau = tau if tau > 0.0 else 0.0
     offset = offset_rate = 0.0
     est = params.estimator
-    if est.drive_torque_feedforward and est.active:
-        # Filtered path (docs/algorithm.md 10.4): the cubic shapes the net wheel torque
+    if est.drive_torque_feedforward:
+        # docs/algorithm.md 10.4, whatever the radar: the cubic shapes the net wheel torque
         # 4 G P - T_s, the drive torque actually on the bus replacing the t0 value held in
         # the plan.
         gain = params.vehicle.brake_torque_nm_per_mpa
@@ -169,7 +169,7 @@ def _new_plan(
         lo, hi = alg.lead_accel_min_mps2, alg.lead_accel_max_mps2
         a_l = lo if a_l < lo else (hi if a_l > hi else a_l)
         lead = LeadExtrapolation(a_l, 0.0, 0.0, lo, hi)
-        p0, r0, max_rate = _filtered_start(params, st)
+        p0, r0, max_rate = _plan_start(params, st, True)
     else:
         lead = fit_lead(
             history,
@@ -178,8 +178,9 @@ def _new_plan(
             alg.lead_accel_max_mps2,
             inputs.ego_accel_mps2 + inputs.rel_accel_mps2,
             bounded=alg.bounded_lead_fit,
+            braking_ramp=alg.lead_braking_ramp,
         )
-        p0 = extrapolate(st.pressure_1_mpa, st.pressure_2_mpa)
+        p0, r0, max_rate = _plan_start(params, st, False)
     plan = plan_recovery(
         params,
         now_s,
@@ -196,9 +197,9 @@ def _new_plan(
         max_rate,
     )
     cap = params.estimator.partial_max_decel_mps2
-    if cap > 0.0 and k.lead_accel == k.lead_accel:
-        # Filtered path: a recovery that needs more than partial braking is an emergency
-        # (section 2.3: "the partial braking ... could not perform a rapid enough recovery").
+    if cap > 0.0:
+        # A recovery that needs more than partial braking is an emergency (section 2.3:
+        # "the partial braking ... could not perform a rapid enough recovery").
         veh = params.vehicle
         p_end = plan.pressure.value(plan.pressure.duration_s)
         if veh.brake_torque_nm_per_mpa * p_end / (veh.mass_kg * veh.rolling_radius_m) > cap:
@@ -208,13 +209,15 @@ def _new_plan(
     _eval_plan(params, k, plan, now_s)
 
 
-def _filtered_start(params: ControllerParams, st: ControllerState) -> tuple[float, float, float]:
-    """(P(t0), P'(t0), the jerk budget as a pressure rate) of a filtered-path plan.
+def _plan_start(
+    params: ControllerParams, st: ControllerState, filtered: bool
+) -> tuple[float, float, float]:
+    """(P(t0), P'(t0), the jerk budget as a pressure rate) of a new plan.
 
     Rate-continuous (default): Eq. 11's extrapolation of the desired pressure and its rate,
     so the command ``P + tau_h P'`` is continuous and the actual pressure's rate too (after
-    FULL: its pressure, at rest); otherwise Eq. 11 on the command actually sent,
-    ``P'(t0) = 0``. The budget
+    FULL: its pressure, at rest); otherwise ``P'(t0) = 0`` and Eq. 11 on the command
+    actually sent (filtered path) or on the desired pressure (the paper's). The budget
     ``j m r / (4 G)`` is the pressure rate of ``j`` m/s^3 on Table 1's car.
     """
     est = params.estimator
@@ -225,8 +228,11 @@ def _filtered_start(params: ControllerParams, st: ControllerState) -> tuple[floa
     elif est.rate_continuous_plans:
         p0 = extrapolate(st.pressure_1_mpa, st.pressure_2_mpa)
         r0 = (st.pressure_1_mpa - st.pressure_2_mpa) / params.algorithm.control_period_s
-    else:
+    elif filtered:
         p0 = extrapolate(st.command_1_mpa, st.command_2_mpa)
+        r0 = 0.0
+    else:
+        p0 = extrapolate(st.pressure_1_mpa, st.pressure_2_mpa)
         r0 = 0.0
     veh = params.vehicle
     gain = veh.brake_torque_nm_per_mpa
@@ -382,7 +388,7 @@ def _step(
     else:
         k.drive_torque_nm = inputs.drive_torque_nm
         filtered = params.estimator.active
-        if filtered and params.estimator.drive_torque_feedforward:  # its only reader
+        if params.estimator.drive_torque_feedforward:  # its only reader
             k.drive_torque_rate_nmps = _drive_torque_rate(params, st, k.drive_torque_nm, now_s)
         if filtered and inputs.lead_valid:
             estimate, inputs = _estimated_inputs(params, st.estimate, inputs, now_s, k)

@@ -46,6 +46,8 @@ class AlgorithmParams:
     ttc_max_s: float = 25.5  # TTC* reported as at least this means "no collision predicted"
     stop_aware_ttc: bool = False
     bounded_lead_fit: bool = True  # False: the paper's literal extrapolation (docs/algorithm.md)
+    # a braking ramp of the lead in progress goes on for as long again (docs/algorithm.md 3.2)
+    lead_braking_ramp: bool = True
     pressure_profile: PressureProfile = "cubic"  # "step": the paper's stiff baseline
     accel_pedal_override_pct: float = 90.0  # kick-down that inhibits AEB
     ego_solver_steps: int = 24  # fixed RK4 steps over the recovery window (even: Simpson)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Final
 
 from aebd.core.ego_plan import EgoPlan, plan_ego
 from aebd.core.lead import LeadExtrapolation
@@ -24,6 +25,11 @@ from aebd.core.params import ControllerParams
 from aebd.core.profiles import Cubic, budgeted_profile, peak_slope, pressure_profile, ttc_profile
 from aebd.physics.loads import axle_loads_n, drag_force_n, grade_angle_rad
 from aebd.physics.tyre import slip_for_braking_force
+
+#: A plan shaped by the jerk budget that starts braking from rest starts at this share of
+#: the budget's pressure rate (a jerk step of half the budget instead of the stretched
+#: cubic's slow start; docs/algorithm.md 10.4 gives the figures for 0, 1/2 and 3/4).
+BUDGET_START_RATE_RATIO: Final = 0.5
 
 
 @dataclass(frozen=True, slots=True, init=False)
@@ -215,7 +221,14 @@ def plan_recovery(
         end = min(max(pressure.value(t), 0.0), p_max)
         bound = max(max_rate_mpaps, abs(start_rate_mpaps))
         if max_rate_mpaps > 0.0 and end > p0 and peak_slope(pressure) > bound:
-            shaped = budgeted_profile(p0, start_rate_mpaps, end, t, max_rate_mpaps)
+            # From rest the stretched cubic starts at half the budget's rate (issue 26,
+            # docs/algorithm.md 10.4): at zero it would spend its first half with a jerk
+            # below half the budget while the pressure the plan needs waits. A plan that
+            # continues braking keeps its start rate (rate-continuous).
+            r_s = start_rate_mpaps
+            if p0 == 0.0 and r_s == 0.0:
+                r_s = BUDGET_START_RATE_RATIO * max_rate_mpaps
+            shaped = budgeted_profile(p0, r_s, end, t, max_rate_mpaps)
     return RecoveryPlan(t0_s, pressure, ttc, impulse, saturated, clamped, drive_torque_nm, shaped)
 
 

@@ -50,8 +50,11 @@ def test_comfort_keys_in_the_report_and_the_sweep_table() -> None:
     rep = run_in_process("paper_partial").report
     for key in ("peak_jerk_mps3", "rms_jerk_mps3", "peak_decel_mps2"):
         assert rep[key] is not None
-    # clean paper_partial: two brakings, each up and released, one more turn inside the first
-    assert rep["pressure_rate_reversals"] == 5
+    # clean paper_partial: two brakings, each up and released (3 turns); with the paper
+    # profile (the seed), one more plan and two more turns inside the first
+    assert rep["pressure_rate_reversals"] == 3
+    paper = run_in_process("paper_partial", {"algorithm": {"profile": "paper"}}).report
+    assert paper["pressure_rate_reversals"] == 5
     assert 0.0 < rep["peak_partial_pressure_rate_mpaps"] < 5.0
     table = sweep_table([rep], markdown=True)
     assert "dP/dt reversals" in table and "peak partial dP/dt" in table

@@ -94,11 +94,12 @@ def test_the_jerk_budget_is_what_holds_the_second_braking() -> None:
 
 
 def test_the_estimator_is_what_makes_it_comfortable() -> None:
-    """The same noisy radar with the estimator bypassed (the paper's path on raw samples):
-    jerk above the issue's 5 m/s^3 mark (filtered: below)."""
+    """The same noisy radar on the paper's path (``profile = "paper"``: raw samples, none of
+    the comfort shaping of docs/algorithm.md 10.4): jerk above the issue's 5 m/s^3 mark
+    (filtered: below)."""
     sc = load_scenario("noisy_partial")
     sc = replace(sc, radar=replace(sc.radar, noise_rel_accel_mps2=0.2, noise_gap_m=0.1))
-    raw = run_in_process(sc, {"estimator": {"mode": "off"}}).report
+    raw = run_in_process(sc, {"algorithm": {"profile": "paper"}}).report
     filt = run_in_process(sc).report
     assert raw["peak_jerk_mps3"] > 5.0 > filt["peak_jerk_mps3"]
 

@@ -12,7 +12,13 @@ from scipy.integrate import solve_ivp
 
 from aebd.core import ControllerParams, ttc_star
 from aebd.core.ego_plan import gap_accel_mps2, plan_ego
-from aebd.core.lead import EMPTY_HISTORY, LeadExtrapolation, add_sample, fit_lead
+from aebd.core.lead import (
+    EMPTY_HISTORY,
+    LeadExtrapolation,
+    add_sample,
+    braking_ramp_drop_mps2,
+    fit_lead,
+)
 from aebd.core.profiles import Cubic, ttc_profile
 from aebd.core.recovery import clamp_ttc_slope
 
@@ -143,6 +149,28 @@ def test_fit_of_a_ramp_in_progress_holds_its_current_level() -> None:
     assert fit.accel_mps2(0.5) == pytest.approx(accels[-1], abs=1e-9)
     literal = fit_lead(_history(times, accels), times[-1], -12.0, 5.0, 0.0, bounded=False)
     assert literal.accel_mps2(0.5) == pytest.approx(-6.98, abs=1e-6)  # the paper's literal
+
+
+def test_a_braking_ramp_in_progress_goes_on_for_as_long_again() -> None:
+    """``braking_ramp``: a build-up seen for 40 ms (0 to -1.6 m/s^2 at 40 m/s^3, the
+    paper_full lead's onset) is predicted to reach -3.2 m/s^2 and hold there; a steady lead
+    and a lead releasing its brake are predicted as without it."""
+    times = [0.002 * k for k in range(101)]
+    onset = [0.0 if t <= 0.16 else -40.0 * (t - 0.16) for t in times]
+    assert braking_ramp_drop_mps2(tuple(onset)) == pytest.approx(1.6)
+    ramp = fit_lead(_history(times, onset), times[-1], -12.0, 5.0, 0.0, braking_ramp=True)
+    held = fit_lead(_history(times, onset), times[-1], -12.0, 5.0, 0.0)
+    assert ramp.accel_mps2(0.0) == pytest.approx(-1.6, abs=1e-9)
+    assert ramp.accel_mps2(0.5) == pytest.approx(-3.2, abs=1e-9)
+    assert held.accel_mps2(0.5) == pytest.approx(-1.6, abs=1e-9)
+    steady = [-2.0] * len(times)
+    assert braking_ramp_drop_mps2(tuple(steady)) == 0.0
+    releasing = [-2.0 + 5.0 * t for t in times]
+    assert braking_ramp_drop_mps2(tuple(releasing)) == 0.0
+    for accels in (steady, releasing):
+        a = fit_lead(_history(times, accels), times[-1], -12.0, 5.0, 0.0, braking_ramp=True)
+        b = fit_lead(_history(times, accels), times[-1], -12.0, 5.0, 0.0)
+        assert a == b
 
 
 def test_fit_lower_orders_with_few_samples() -> None:

@@ -192,8 +192,11 @@ def test_pressure_is_continuous_through_recovery_replans_and_release() -> None:
     pressures = [r.tick(HARD).pressure_req_mpa for _ in range(750)]
     pressures += [r.tick(OPENING).pressure_req_mpa for _ in range(1300)]
     assert max(pressures) > 0.5  # it really braked
-    # 2 ms steps of a smooth profile: no jump bigger than a few kPa.
-    assert _max_step(pressures) < 0.05
+    # 2 ms steps of a smooth profile: no jump bigger than a few kPa, once braking runs. The
+    # first command from rest is the lag compensation of a budgeted plan's start rate
+    # (tau_h R / 2 = 0.06 s x 0.81 MPa/s, docs/algorithm.md 10.4) and one cycle's rise.
+    assert pressures[0] == 0.0 and 0.0 < pressures[1] < 0.06
+    assert _max_step(pressures[1:]) < 0.05
 
 
 def test_step_profile_jumps() -> None:
