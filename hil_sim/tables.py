@@ -35,6 +35,12 @@ PAPER: tuple[tuple[str, str, str, str], ...] = (
         "~2.5 s",
     ),
     ("first brake pressure request", "paper_partial", "first_brake_request_s", "~2.5 s"),
+    (
+        "partial start to first pressure [s]",
+        "paper_partial",
+        "partial_first_pressure_s",
+        "~0 (from TTC* < TTC_brake, Fig. 11 (c))",
+    ),
     ("full braking in the partial scenario", "paper_partial", "first_full_s", "none"),
     (
         "ego peak deceleration (lead: 2.55 m/s²)",
@@ -50,6 +56,24 @@ PAPER: tuple[tuple[str, str, str, str], ...] = (
         "just after 0.5 s",
     ),
     ("first brake pressure request", "paper_full", "first_brake_request_s", "just after 0.5 s"),
+    (
+        "partial start to first pressure [s]",
+        "paper_full",
+        "partial_first_pressure_s",
+        "~0 (a force, too small: 3.2)",
+    ),
+    (
+        "brake pressure when FULL starts [MPa]",
+        "paper_full",
+        "pressure_at_full_mpa",
+        "> 0, insufficient (3.2, Fig. 12 (c))",
+    ),
+    (
+        "share of PARTIAL_RECOVERY commanding pressure",
+        "paper_full",
+        "partial_pressure_share",
+        "-",
+    ),
     ("full braking starts", "paper_full", "first_full_s", "~0.4 s after partial"),
     ("partial braking before full", "paper_full", "full_after_partial_s", "~0.4 s"),
     ("full braking released", "paper_full", "full_release_s", "~2.31 s"),
@@ -99,14 +123,18 @@ EARLIER_PLANT: dict[tuple[str, str], str] = {
 ABS_OFF_SUFFIX = "_abs_off"
 
 
-def _cell(value: Any) -> str:
+def cell(value: Any, digits: int = 3) -> str:
+    """A report value as a table cell: ``-`` for none, yes/no, ``digits`` significant."""
     if value is None:
         return "-"
     if isinstance(value, bool):
         return "yes" if value else "no"
     if isinstance(value, float):
-        return f"{value:.3g}" if abs(value) < 100 else f"{value:.0f}"
+        return f"{value:.{digits}g}" if abs(value) < 100 else f"{value:.0f}"
     return str(value)
+
+
+_cell = cell
 
 
 def _expect_cell(rep: dict[str, Any]) -> str:
@@ -132,32 +160,54 @@ def sweep_table(reports: list[dict[str, Any]], markdown: bool) -> str:
     return _render(header, rows, markdown)
 
 
-def paper_table(reports: list[dict[str, Any]], markdown: bool) -> str:
-    """The paper's figures against ours with ABS on and off (the ``*_abs_off`` twins, or the
-    scenario itself where it has ABS off) and against the earlier plant."""
+def _abs_pair(
+    by_name: dict[str, dict[str, Any]], scenario: str
+) -> tuple[dict[str, Any] | None, dict[str, Any] | None]:
+    """(ABS on, ABS off) reports of a scenario: its ``*_abs_off`` twin, or the scenario
+    itself where it has ABS off."""
+    rep = by_name.get(scenario)
+    twin = by_name.get(scenario + ABS_OFF_SUFFIX)
+    on = rep if rep is not None and rep.get("abs_enabled", True) else None
+    off = twin if twin is not None else (rep if on is None else None)
+    return on, off
+
+
+def paper_table(
+    reports: list[dict[str, Any]],
+    markdown: bool,
+    profile_reports: list[dict[str, Any]] | None = None,
+    profile: str = "paper",
+) -> str:
+    """The paper's figures against ours with ABS on and off and against the earlier plant;
+    with ``profile_reports`` (the same scenarios under ``[algorithm] profile = profile``),
+    two more columns for that configuration, side by side with the first."""
     by_name = {r["scenario"]: r for r in reports}
+    other = {r["scenario"]: r for r in profile_reports or []}
     rows = []
     for label, scenario, key, paper in PAPER:
-        rep = by_name.get(scenario)
-        twin = by_name.get(scenario + ABS_OFF_SUFFIX)
-        if rep is None and twin is None:
+        on, off = _abs_pair(by_name, scenario)
+        if on is None and off is None:
             continue
-        on = rep if rep is not None and rep.get("abs_enabled", True) else None
-        off = twin if twin is not None else (rep if on is None else None)
-        rows.append(
-            [
-                scenario,
-                label,
-                paper,
-                _cell(on.get(key)) if on is not None else "",
-                _cell(off.get(key)) if off is not None else "",
-                EARLIER_PLANT.get((scenario, key), ""),
+        row = [scenario, label, paper]
+        pairs = [(on, off)] + ([_abs_pair(other, scenario)] if profile_reports else [])
+        for a, b in pairs:
+            row += [
+                _cell(a.get(key)) if a is not None else "",
+                _cell(b.get(key)) if b is not None else "",
             ]
-        )
+        rows.append([*row, EARLIER_PLANT.get((scenario, key), "")])
     if not rows:
         return ""
-    header = ["scenario", "figure", "paper", "ABS on", "ABS off", "earlier plant"]
-    return _render(header, rows, markdown)
+    header = ["scenario", "figure", "paper", "ABS on", "ABS off"]
+    if profile_reports:
+        header = [
+            *header[:3],
+            "default, ABS on",
+            "default, ABS off",
+            f"{profile}, ABS on",
+            f"{profile}, ABS off",
+        ]
+    return _render([*header, "earlier plant"], rows, markdown)
 
 
 def baseline_table(pairs: list[tuple[dict[str, Any], dict[str, Any]]], markdown: bool) -> str:

@@ -16,6 +16,7 @@ import base64
 import html
 import json
 import math
+import statistics
 import tomllib
 from collections import defaultdict
 from pathlib import Path
@@ -220,6 +221,40 @@ def _tradeoff_section(rows: list[dict[str, Any]]) -> str:
     )
 
 
+def _mechanism_section(rows: list[dict[str, Any]]) -> str:
+    """Partial braking's mechanism, not its label (issue 26): how soon it presses, what it
+    built when FULL came, how much of PARTIAL_RECOVERY presses (hil_sim/report.py)."""
+    entered = [
+        r
+        for r in rows
+        if r.get("status") == "ok" and float(r.get("time_in_state_s__PARTIAL_RECOVERY") or 0) > 0
+    ]
+    if not entered:
+        return ""
+    first = [v for v in _numeric(entered, "partial_first_pressure_s") if math.isfinite(v)]
+    fulls = [r for r in entered if r.get("first_full_s") is not None]
+    never = sum(1 for r in fulls if r.get("partial_first_pressure_s") is None)
+    at_full = [v for v in _numeric(fulls, "pressure_at_full_mpa") if math.isfinite(v)]
+    share = [v for v in _numeric(entered, "partial_pressure_share") if math.isfinite(v)]
+
+    def stats(v: list[float]) -> str:
+        if not v:
+            return "-"
+        return f"{statistics.median(v):.3g} / {max(v):.3g}" if len(v) > 1 else f"{v[0]:.3g}"
+
+    body = [
+        [("runs with partial braking", "l"), (str(len(entered)), "")],
+        [("partial start to first pressure, s (median / max)", "l"), (stats(first), "")],
+        [
+            ("... of those going FULL, never pressed before FULL", "l"),
+            (f"{never} of {len(fulls)}", ""),
+        ],
+        [("brake pressure when FULL started, MPa (median / max)", "l"), (stats(at_full), "")],
+        [("share of PARTIAL_RECOVERY commanding pressure (median / max)", "l"), (stats(share), "")],
+    ]
+    return "<h2>Partial braking: the mechanism</h2>" + _table(["figure", "value"], body)
+
+
 def _numeric(rows: list[dict[str, Any]], key: str) -> list[float]:
     out = []
     for r in rows:
@@ -330,6 +365,8 @@ def _worst_section(results: Path, rows: list[dict[str, Any]], n: int) -> str:
             f'<p class="note">run {_e(r["run_id"])}, seed {r["seed"]}: collision '
             f"{_fmt(r.get('collision'))}, impact {_fmt(r.get('impact_speed_kph'))} km/h, min gap "
             f"{_fmt(r.get('min_gap_m'))} m, peak jerk {_fmt(r.get('peak_jerk_mps3'))} m/s³, "
+            f"partial to pressure {_fmt(r.get('partial_first_pressure_s'))} s, pressure at "
+            f"FULL {_fmt(r.get('pressure_at_full_mpa'))} MPa, "
             f"brake commands SHA-256 {_e(str(r.get('brake_cmd_sha256'))[:16])}…</p>"
         )
         if png is not None:
@@ -380,6 +417,7 @@ def render(results: Path, worst: int = 4) -> str:
         "</p>",
         _standard_section(meta, rows),
         _tradeoff_section(rows),
+        _mechanism_section(rows),
         _heatmap_section(rows, campaign_text),
         "<h2>Distributions</h2>" + _img(hist, "distributions"),
         _worst_section(results, rows, worst),

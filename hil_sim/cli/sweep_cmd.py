@@ -50,6 +50,12 @@ def add_subparser(sub: Any) -> None:
         help="run the paper scenarios again with [algorithm] pressure_profile = "
         '"step" (the stiff baseline) and print the jerk comparison',
     )
+    p.add_argument(
+        "--compare-profile",
+        metavar="NAME",
+        help="run the paper scenarios again with [algorithm] profile = NAME (e.g. paper: the "
+        "seed's behaviour) and put both configurations side by side in the paper table",
+    )
     add_timing_arguments(p)
     p.set_defaults(func=_run)
 
@@ -70,7 +76,15 @@ def _run(args: argparse.Namespace) -> int:
     if args.compare_step:
         step_cfg = merged_config(cfg, {"algorithm": {"pressure_profile": "step"}})
         jobs += [(sc, step_cfg, "step") for sc in scenarios if sc.name.startswith("paper_")]
+    if args.compare_profile:
+        prof_cfg = merged_config(cfg, {"algorithm": {"profile": args.compare_profile}})
+        jobs += [
+            (sc, prof_cfg, f"profile-{args.compare_profile}")
+            for sc in scenarios
+            if sc.name.startswith("paper_")
+        ]
     baseline: dict[str, dict[str, Any]] = {}
+    profiled: list[dict[str, Any]] = []
     for sc, job_cfg, tag in tqdm(jobs, desc="sweep", unit="run", leave=False):
         try:
             res = run_closed_loop(
@@ -94,6 +108,9 @@ def _run(args: argparse.Namespace) -> int:
             code = EXIT_FAIL
             continue
         rep = res.result.report
+        if tag.startswith("profile-"):
+            profiled.append(rep)
+            continue
         if tag:
             baseline[sc.name] = rep
             continue
@@ -111,7 +128,7 @@ def _run(args: argparse.Namespace) -> int:
     )
     print()
     print(sweep_table(reports, args.markdown))
-    paper = paper_table(reports, args.markdown)
+    paper = paper_table(reports, args.markdown, profiled or None, args.compare_profile or "paper")
     if paper:
         print()
         print(paper)

@@ -56,7 +56,12 @@ KNOWN: dict[tuple[str, str], str] = {}
 
 @cache
 def _icd(scenario: str) -> dict[str, Any]:
-    return run_in_process(scenario).report
+    """The ICD run the car is compared with: the paper's path (``profile = "paper"``), which
+    the car's defaults of docs/algorithm.md 10.5 were chosen to reproduce zone for zone. The
+    ICD bus's own default (issue 26: the jerk budget and the partial_max rule on the exact
+    radar too) goes FULL in cut_in, lead_brake_medium and stationary_target where the paper's
+    path and the cars stay partial (docs/algorithm.md 10.6)."""
+    return run_in_process(scenario, {"algorithm": {"profile": "paper"}}).report
 
 
 def _top(report: dict[str, Any]) -> int:
