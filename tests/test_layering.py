@@ -152,10 +152,12 @@ def test_core_is_pure() -> None:
             "aebd/vehicles",
             (*STDLIB_EDGE, "cantools", "aebd.codec", "aebd.icd", "aebd.physics", "aebd.vehicles"),
         ),
+        ("aebd/config_profiles.py", STDLIB_EDGE),
         (
             "aebd/config.py",
             (
                 *STDLIB_EDGE,
+                "aebd.config_profiles",
                 "aebd.core.params",
                 "aebd.core.plausibility",
                 "aebd.core.lead_consistency",

@@ -10,7 +10,9 @@ with ``[lead_accel_min_mps2, lead_accel_max_mps2]``: a quadratic fitted over 0.2
 extrapolated over 0.5 s is dominated by onset transients (a lead whose deceleration is still
 building up at 10 m/s^3 would be predicted to brake at the parameter clamp); bounded by the
 observations it keeps the second-order shape inside the data's envelope and predicts a ramp in
-progress to hold at its current level. See ``docs/algorithm.md`` (3.2) for the figures.
+progress to hold at its current level (``braking_ramp``, the default configuration's: a
+braking build-up in progress goes on for as long again, docs/algorithm.md 10.6). See
+``docs/algorithm.md`` (3.2) for the figures.
 """
 
 from __future__ import annotations
@@ -117,7 +119,7 @@ def fit_lead(
     ``braking_ramp``: a braking build-up still in progress at the newest sample (the
     accelerations falling, sample after sample, over the last ``d`` seconds by ``D``) is
     predicted to go on for as long again, so the bound below is ``a_n - D`` instead of the
-    lowest observation (:func:`braking_ramp_drop_mps2`; docs/algorithm.md 3.2).
+    lowest observation (:func:`braking_ramp_drop_mps2`; docs/algorithm.md 10.6).
     """
     times = history.times_s
     accels = history.accels_mps2

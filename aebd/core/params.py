@@ -172,24 +172,26 @@ class LeadEstimatorParams:
       section 2.2.1) is the estimate's own, -1 s/s (both accelerations held at t0, as
       ``P'(t0) = 0`` holds the ego's); > 0: the slope of the estimated TTC* over the last
       1/2 to 1 of this window (s), the paper's measured slope made noise-robust.
+    - The next four act on every path, the raw samples of an exact radar included (issue 26;
+      ``[algorithm] profile = "paper"`` turns them off, docs/algorithm.md 10.6).
     - ``partial_max_decel_mps2``: a recovery plan whose end pressure means more ego
       deceleration than this (``4 G P / (m r)``) starts FULL at once (reason
-      ``recovery>partial_max``); 0: off. Filtered path only.
+      ``recovery>partial_max``); 0: off. All paths.
     - ``drive_torque_feedforward``: true (default): a recovery plan's cubic is the planned
       *net* wheel torque ``4 G P - T_s`` (Eq. 8) and each cycle's command uses the drive
       torque on the bus instead of the plan's t0 value, so a driver lifting off the
       accelerator does not add to the planned deceleration (docs/algorithm.md 10.4);
-      false: ``T_s`` held at its t0 value, the paper's. Filtered path only.
+      false: ``T_s`` held at its t0 value, the paper's. All paths.
       ``drive_torque_rate_filter_s``: time constant of the low-pass on the drive torque's
       rate, which the command's lag compensation needs (``tau_h dT_s/dt / (4 G)``).
     - ``partial_max_jerk_mps3``: jerk budget of partial braking (m/s^3): a recovery plan's
       pressure rate is held to ``j m r / (4 G)`` (Table 1's car: 1.6 MPa/s at 2.5) while it
       rises, by stretching its cubic to the same end value; the plan itself, its end value
-      (the FULL rule above), falling plans and FULL are unchanged; 0: off. Filtered path only.
+      (the FULL rule above), falling plans and FULL are unchanged; 0: off. All paths.
     - ``rate_continuous_plans``: true (default): a new plan starts from the desired pressure
       extrapolated (Eq. 11) *and its rate* (``P'(0) = r0`` instead of 0), so neither the
       command nor the pressure rate steps at a plan boundary; false: from the command
-      extrapolated with ``P'(0) = 0``. Filtered path only.
+      extrapolated with ``P'(0) = 0``. All paths.
     - ``ego_accel_filter_s``: time constant (s) of a first-order low-pass on the ego's
       measured acceleration wherever the estimator uses it (the ego's motion at a sample's
       date, and ``a_lead - ego_accel`` for TTC*); 0 (default): as measured (the ICD's

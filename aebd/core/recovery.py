@@ -28,7 +28,7 @@ from aebd.physics.tyre import slip_for_braking_force
 
 #: A plan shaped by the jerk budget that starts braking from rest starts at this share of
 #: the budget's pressure rate (a jerk step of half the budget instead of the stretched
-#: cubic's slow start; docs/algorithm.md 10.4 gives the figures for 0, 1/2 and 3/4).
+#: cubic's slow start; docs/algorithm.md 10.6 gives the figures for 0, 1/2 and 3/4).
 BUDGET_START_RATE_RATIO: Final = 0.5
 
 
@@ -222,7 +222,7 @@ def plan_recovery(
         bound = max(max_rate_mpaps, abs(start_rate_mpaps))
         if max_rate_mpaps > 0.0 and end > p0 and peak_slope(pressure) > bound:
             # From rest the stretched cubic starts at half the budget's rate (issue 26,
-            # docs/algorithm.md 10.4): at zero it would spend its first half with a jerk
+            # docs/algorithm.md 10.6): at zero it would spend its first half with a jerk
             # below half the budget while the pressure the plan needs waits. A plan that
             # continues braking keeps its start rate (rate-continuous).
             r_s = start_rate_mpaps
