@@ -12,7 +12,9 @@ Sections (``etc/aebd.toml`` lists every key with its default and meaning):
   log_level, drain_max_frames, drain_max_us;
 * ``[vehicle]``, ``[tyre]``, ``[algorithm]``, ``[estimator]``: the fields of
   :mod:`aebd.core.params`'s dataclasses, by name (built from :func:`dataclasses.fields`, so
-  a new core field needs no change here).
+  a new core field needs no change here);
+* ``[activation]`` the fields of :class:`aebd.core.activation.ActivationParams` (the
+  activation gate; ``enabled = false``: the seed's activation).
 
 Unknown sections or keys, wrong types and bad values are all reported, one line each
 (``FILE: section.key = value: reason``), by :class:`ConfigError`.
@@ -27,6 +29,7 @@ from dataclasses import MISSING, dataclass, field, fields
 from pathlib import Path
 from typing import Any, Literal, TypeVar
 
+from aebd.core.activation import ActivationParams
 from aebd.core.lead_consistency import LeadConsistencyParams
 from aebd.core.params import AlgorithmParams, ControllerParams, LeadEstimatorParams
 from aebd.core.plausibility import PlausibilityParams
@@ -224,6 +227,7 @@ def parse_config(doc: Mapping[str, object], source: str = "<string>") -> AebdCon
         "tyre",
         "algorithm",
         "estimator",
+        "activation",
     )
     for name, value in doc.items():
         if name not in sections:
@@ -240,6 +244,7 @@ def parse_config(doc: Mapping[str, object], source: str = "<string>") -> AebdCon
     algorithm = _build(AlgorithmParams, "algorithm", doc.get("algorithm"), errors)
     est_doc = doc.get("estimator")
     estimator = _build(LeadEstimatorParams, "estimator", est_doc, errors)
+    activation = _build(ActivationParams, "activation", doc.get("activation"), errors)
     if bus is not None:
         _check_bus(bus, errors)
     if inputs is not None and inputs.radar_period_s <= 0.0:
@@ -252,7 +257,7 @@ def parse_config(doc: Mapping[str, object], source: str = "<string>") -> AebdCon
     if errors:
         raise ConfigError([f"{source}: {line}" for line in errors])
     assert bus and inputs and plaus and lead and runtime and vehicle and tyre and algorithm
-    assert estimator
+    assert estimator and activation
     return AebdConfig(
         bus=bus,
         inputs=inputs,
@@ -260,7 +265,11 @@ def parse_config(doc: Mapping[str, object], source: str = "<string>") -> AebdCon
         plausibility=plaus,
         lead_consistency=lead,
         controller=ControllerParams(
-            vehicle=vehicle, tyre=tyre, algorithm=algorithm, estimator=estimator
+            vehicle=vehicle,
+            tyre=tyre,
+            algorithm=algorithm,
+            estimator=estimator,
+            activation=activation,
         ),
         source=source,
         estimator_keys=frozenset(est_doc) if isinstance(est_doc, Mapping) else frozenset(),

@@ -69,6 +69,7 @@ MODULES: tuple[str, ...] = (
     "aebd.codec.e2e.hyundai",
     "aebd.codec.e2e.honda",
     "aebd.codec.e2e.track",
+    "aebd.core.activation",
     "aebd.core.checks",
     "aebd.core.ego_plan",
     "aebd.core.lead",

@@ -26,6 +26,7 @@ import can
 
 from aebd.codec import AebStatus, decode, load_database
 from aebd.config import AebdConfig
+from aebd.core.activation import ActivationParams
 from aebd.icd import AEBD_RECEIVE_IDS
 from aebd.logs import LogError, open_log, open_recorder
 from aebd.runtime.bus import open_bus
@@ -37,6 +38,11 @@ from hil_sim.simulation import Simulation
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA_DIR = ROOT / "tests" / "data"
+#: The golden logs are of the seed's activation (tests/logs/test_golden.py replays them so).
+SEED = AebdConfig()
+SEED = replace(
+    SEED, controller=replace(SEED.controller, activation=ActivationParams(enabled=False))
+)
 
 
 @dataclass(frozen=True, slots=True)
@@ -75,7 +81,7 @@ def record(golden: Golden, out_dir: Path) -> Path:
     aebd_side = golden.side == "aebd"
     try:
         server = BusClockServer(
-            ControlCycle(AebdConfig(), db), daemon_bus, recorder=recorder if aebd_side else None
+            ControlCycle(SEED, db), daemon_bus, recorder=recorder if aebd_side else None
         )
         run = run_lockstep(
             Simulation(scenario, db),

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from typing import Final
 
+from aebd.core.activation import OPEN, Gate, activation_gate
 from aebd.core.checks import fault_reason
 from aebd.core.lead import EMPTY_HISTORY, LeadExtrapolation, LeadHistory, add_sample, fit_lead
 from aebd.core.lead_estimator import NO_ESTIMATE, LeadEstimate, estimate_lead, track_ego
@@ -247,11 +248,15 @@ def _zones(
     ttc_s: float,
     ttc_slope: float,
     history: LeadHistory,
+    gate: Gate = OPEN,
 ) -> None:
-    """Fig. 3/5/10 from the previous state (INHIBITED/FAULT already mapped back)."""
+    """Fig. 3/5/10 from the previous state (INHIBITED/FAULT already mapped back); a zone
+    starts only where the activation gate lets it (:mod:`aebd.core.activation`)."""
     alg = params.algorithm
     prev = st.state
     half = 0.5 * alg.control_period_s
+    emerg = ttc_s < alg.ttc_emerg_s and gate.full
+    brake = ttc_s < alg.ttc_brake_s and gate.partial
     if prev in (INHIBITED, FAULT):
         prev = RELEASE if st.ramp is not None else STANDBY
     if prev == FULL:
@@ -267,27 +272,27 @@ def _zones(
             _full(params, k)
             return
         # Step off (no release after full braking) and evaluate again as from STANDBY.
-        if ttc_s < alg.ttc_emerg_s:
+        if emerg:
             _full(params, k)
-        elif ttc_s < alg.ttc_brake_s:
+        elif brake:
             _new_plan(params, st, k, inputs, now_s, ttc_s, ttc_slope, history)
         else:
             k.state, k.reason = STANDBY, exit_reason
         return
-    if ttc_s < alg.ttc_emerg_s:
+    if emerg:
         _full(params, k)
         return
     if prev == RECOVERY and st.plan is not None:
         plan = st.plan
         if now_s - plan.t0_s < plan.pressure.duration_s - half:  # T, also when shaped
             _eval_plan(params, k, plan, now_s)
-        elif ttc_s < alg.ttc_brake_s:
+        elif brake:
             _new_plan(params, st, k, inputs, now_s, ttc_s, ttc_slope, history)
         else:
             _start_ramp(params, st, k, now_s)
             k.state, k.reason = RELEASE, "recovered" if inputs.lead_valid else "no_lead"
         return
-    if ttc_s < alg.ttc_brake_s:
+    if brake:
         _new_plan(params, st, k, inputs, now_s, ttc_s, ttc_slope, history)
         return
     if prev == RELEASE and st.ramp is not None:
@@ -366,6 +371,7 @@ def _step(
     k = _Tick()
     estimate = NO_ESTIMATE
     lead_inputs: Inputs | None = None
+    gate = OPEN
     fault = fault_reason(inputs, now_s, st.last_now_s)
     if fault is not None:
         if fault == "fault:non_finite:now_s":
@@ -392,6 +398,17 @@ def _step(
                 params.estimator, st.estimate, now_s, inputs.ego_speed_mps, inputs.ego_accel_mps2
             )
         ttc_s = _ttc_now(params, inputs)
+        if params.activation.enabled:
+            gate = activation_gate(
+                params.activation,
+                inputs.lead_valid,
+                inputs.gap_m,
+                inputs.rel_speed_mps,
+                inputs.rel_accel_mps2,
+                inputs.ego_speed_mps,
+                inputs.ego_accel_mps2,
+                st.state in _BRAKING,
+            )
         # TTC* and lead-acceleration samples, one per new radar sample.
         if filtered:
             # The estimate is continuous in time: TTC* of "now"; the slope of the TTC profile
@@ -433,12 +450,12 @@ def _step(
                     slope = -1.0 if ttc_s < _INF else 0.0
             else:
                 slope = _ttc_slope(alg.ttc_max_s, ttc_rec)
-            _zones(params, st, k, inputs, now_s, ttc_s, slope, history)
+            _zones(params, st, k, inputs, now_s, ttc_s, slope, history, gate)
     # Forward collision warning: TTC* below ttc_fcw or braking because of TTC*, held.
     fcw = False
     fcw_since = _NAN
     if k.fcw_allowed:
-        if ttc_s < alg.ttc_fcw_s or k.state == RECOVERY or k.state == FULL:
+        if (ttc_s < alg.ttc_fcw_s and gate.fcw) or k.state == RECOVERY or k.state == FULL:
             fcw = True
             fcw_since = st.fcw_since_s if st.fcw else now_s
         elif st.fcw and now_s - st.fcw_since_s < alg.fcw_min_on_s - 0.5 * alg.control_period_s:

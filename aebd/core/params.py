@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+from aebd.core.activation import ActivationParams
 from aebd.physics.params import (
     ParameterError,
     TyreParams,
@@ -287,3 +288,4 @@ class ControllerParams:
     tyre: TyreParams = field(default_factory=TyreParams)
     algorithm: AlgorithmParams = field(default_factory=AlgorithmParams)
     estimator: LeadEstimatorParams = field(default_factory=LeadEstimatorParams)
+    activation: ActivationParams = field(default_factory=ActivationParams)

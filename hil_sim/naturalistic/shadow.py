@@ -46,6 +46,8 @@ TICK_S: Final = 0.002
 PERIOD_US: Final = 2000
 POWERTRAIN_TICKS: Final = 5
 DRIVER_TICKS: Final = 10
+#: Pumps of the controller per tick before it counts as not answering.
+MAX_PUMPS: Final = 100
 
 
 class ShadowError(RuntimeError):
@@ -70,6 +72,35 @@ class ShadowRun:
 
 def _msg(data: bytes, arbitration_id: int) -> can.Message:
     return can.Message(arbitration_id=arbitration_id, data=data, is_extended_id=False)
+
+
+def _collect(
+    db: AebDatabase,
+    recv: Callable[[float], can.Message | None],
+    k: int,
+    p: Array,
+    active: np.ndarray,
+    mode: np.ndarray,
+    state: np.ndarray,
+    fcw: np.ndarray,
+    ttc: Array,
+    flags: np.ndarray,
+) -> bool:
+    """Decode what the controller sent into tick ``k``'s slots; True if its AEB_BRAKE_CMD
+    came."""
+    answered = False
+    while (msg := recv(0.0)) is not None:
+        res = decode(db, msg.arbitration_id, bytes(msg.data))
+        if res.status is not DecodeStatus.OK:
+            continue
+        out = res.message
+        if msg.arbitration_id == BRAKE_CMD_ID and isinstance(out, AebBrakeCmd):
+            p[k], active[k], mode[k] = out.pressure_req_mpa, out.brake_req_active, out.mode
+            answered = True
+        elif msg.arbitration_id == STATUS_ID and isinstance(out, AebStatus):
+            s = k // STATUS_TICK_MODULO
+            state[s], fcw[s], ttc[s], flags[s] = out.state, out.fcw, out.ttc_star_s, out.fault_flags
+    return answered
 
 
 def rolling_radius_m(controller_doc: Mapping[str, object]) -> float:
@@ -156,25 +187,13 @@ def _run(
         if k % DRIVER_TICKS == 0:
             send(_msg(enc.encode(DriverInput(False, True)).data, drv_id))
         send(_msg(enc.encode(SimClock(k, PERIOD_US)).data, clock_id))
-        pump()
-        answered = False
-        while (msg := recv(0.0)) is not None:
-            res = decode(db, msg.arbitration_id, bytes(msg.data))
-            if res.status is not DecodeStatus.OK:
-                continue
-            out = res.message
-            if msg.arbitration_id == BRAKE_CMD_ID and isinstance(out, AebBrakeCmd):
-                p[k], active[k], mode[k] = out.pressure_req_mpa, out.brake_req_active, out.mode
-                answered = True
-            elif msg.arbitration_id == STATUS_ID and isinstance(out, AebStatus):
-                s = k // STATUS_TICK_MODULO
-                state[s], fcw[s], ttc[s], flags[s] = (
-                    out.state,
-                    out.fcw,
-                    out.ttc_star_s,
-                    out.fault_flags,
-                )
-        if not answered:
+        for _ in range(MAX_PUMPS):
+            # A pump serves at most one SIM_CLOCK within the lockstep drain budget (100 ms):
+            # on a loaded host it may stop before this tick's SIM_CLOCK; pump again.
+            pump()
+            if _collect(db, recv, k, p, active, mode, state, fcw, ttc, flags):
+                break
+        else:
             raise ShadowError(f"{ep.name}: the controller did not answer tick {k}")
         if progress is not None:
             progress(k)

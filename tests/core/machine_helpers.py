@@ -6,8 +6,11 @@ import math
 from dataclasses import replace
 
 from aebd.core import ControllerParams, ControllerState, Inputs, Outputs, initial_state, step
+from aebd.core.activation import ActivationParams
 
-PARAMS = ControllerParams()
+#: The seed's zones: TTC* alone starts them (the activation gate has its own tests,
+#: tests/core/test_activation.py and test_activation_machine.py).
+PARAMS = replace(ControllerParams(), activation=ActivationParams(enabled=False))
 DT = PARAMS.algorithm.control_period_s
 GAP = 50.0
 EGO_V = 30.0

@@ -21,6 +21,7 @@ from aebd.core import ControllerParams, Inputs, initial_state, step
 from aebd.core.params import LeadEstimatorParams
 from aebd.icd import AebMode
 from tests.core import openloop
+from tests.core.machine_helpers import PARAMS as SEED  # the seed's activation
 from tests.core.openloop import KMH, LeadPhase
 
 PARTIAL = (
@@ -30,7 +31,7 @@ PARTIAL = (
 
 
 def _params(**est: object) -> ControllerParams:
-    return replace(ControllerParams(), estimator=LeadEstimatorParams(**est))  # type: ignore[arg-type]
+    return replace(SEED, estimator=LeadEstimatorParams(**est))  # type: ignore[arg-type]
 
 
 def test_exact_radar_bypasses_the_estimator_bit_for_bit() -> None:

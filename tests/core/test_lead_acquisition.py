@@ -13,6 +13,7 @@ from dataclasses import replace
 from aebd.core import ControllerParams, Inputs, initial_state, step
 from aebd.core.params import LeadEstimatorParams
 from aebd.core.state import ControllerState
+from tests.core.machine_helpers import PARAMS as SEED  # the seed's activation
 
 CYCLE_S = 0.002
 LATENCY_S = 0.1
@@ -29,7 +30,7 @@ def _params(tau_s: float) -> ControllerParams:
         latency_s=LATENCY_S,
         ego_accel_filter_s=tau_s,
     )
-    return replace(ControllerParams(), estimator=est)
+    return replace(SEED, estimator=est)
 
 
 def _ego_accel(t: float) -> float:

@@ -8,7 +8,7 @@ from dataclasses import replace
 
 import pytest
 
-from aebd.core import AlgorithmParams, ControllerParams, initial_state, step
+from aebd.core import AlgorithmParams, initial_state, step
 from aebd.icd import AebMode, AebState
 from tests.core.machine_helpers import (
     BRAKE,
@@ -243,7 +243,7 @@ def test_lead_history_one_sample_per_radar_sample() -> None:
 
 
 def test_time_backwards_is_a_fault_for_one_tick() -> None:
-    params = ControllerParams()
+    params = PARAMS
     state = initial_state(params)
     state, _ = step(params, state, replace(CLEAR, lead_sample_time_s=1.0), 1.0)
     state, out = step(params, state, replace(CLEAR, lead_sample_time_s=1.0), 0.5)

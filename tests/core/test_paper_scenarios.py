@@ -8,10 +8,12 @@ from dataclasses import replace
 import pytest
 
 from aebd.core import AlgorithmParams, ControllerParams
+from aebd.core.activation import ActivationParams
 from aebd.icd import AebState
 from tests.core.openloop import FULL, FULL_JERK, KMH, PARTIAL, PARTIAL_JERK, Trace, run, segments
 
-PARAMS = ControllerParams()
+#: The paper's activation (TTC* alone): the activation gate is not the paper's.
+PARAMS = replace(ControllerParams(), activation=ActivationParams(enabled=False))
 
 
 @pytest.fixture(scope="module")

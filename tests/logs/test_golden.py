@@ -15,6 +15,7 @@ import pytest
 
 from aebd.codec import AebDatabase
 from aebd.config import AebdConfig
+from aebd.core.activation import ActivationParams
 from aebd.core.params import AlgorithmParams, ControllerParams
 from aebd.replay.runner import replay_file
 
@@ -31,6 +32,13 @@ GOLDEN = {
 
 REGEN = "; if the change is intended, run tools/regen_golden.py"
 
+#: The golden logs are of the seed's activation (``[activation] enabled = false``): with it
+#: the paper's scenarios replay bit for bit as they were recorded, before the gate.
+SEED = replace(
+    AebdConfig(),
+    controller=replace(ControllerParams(), activation=ActivationParams(enabled=False)),
+)
+
 
 def test_the_golden_set_is_there_and_small() -> None:
     found = {p.name.removesuffix(".log.gz") for p in DATA.glob("*.log.gz")}
@@ -41,7 +49,7 @@ def test_the_golden_set_is_there_and_small() -> None:
 @pytest.mark.parametrize("name", sorted(GOLDEN))
 def test_golden_log_replays_bit_for_bit(db: AebDatabase, name: str) -> None:
     clock, commands = GOLDEN[name]
-    outcome = replay_file(DATA / f"{name}.log.gz", AebdConfig(), db, compare=True)
+    outcome = replay_file(DATA / f"{name}.log.gz", SEED, db, compare=True)
     cmp = outcome.comparison
     assert cmp is not None
     assert cmp.first is None, cmp.first.describe() + REGEN
@@ -54,7 +62,7 @@ def test_golden_log_replays_bit_for_bit(db: AebDatabase, name: str) -> None:
 
 def _with(**algorithm: Any) -> AebdConfig:
     changed = replace(AlgorithmParams(), **algorithm)
-    return replace(AebdConfig(), controller=ControllerParams(algorithm=changed))
+    return replace(SEED, controller=replace(SEED.controller, algorithm=changed))
 
 
 @pytest.mark.parametrize(
@@ -67,7 +75,7 @@ def _with(**algorithm: Any) -> AebdConfig:
 def test_a_behaviour_change_diverges_with_tick_and_signal(
     db: AebDatabase, name: str, change: dict[str, float], message: str | None
 ) -> None:
-    baseline = replay_file(DATA / f"{name}.log.gz", AebdConfig(), db, compare=True).comparison
+    baseline = replay_file(DATA / f"{name}.log.gz", SEED, db, compare=True).comparison
     assert baseline is not None and baseline.matches
     cmp = replay_file(DATA / f"{name}.log.gz", _with(**change), db, compare=True).comparison
     assert cmp is not None and cmp.first is not None

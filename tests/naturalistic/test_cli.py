@@ -19,7 +19,8 @@ def test_run_writes_tables_and_report(tmp_path: Path, capsys: pytest.CaptureFixt
     (folder / "pairs").mkdir(parents=True)
     write_episode(folder / "pairs" / "e1.csv.gz", synthesize("cut_out"))
     out = tmp_path / "out"
-    code = main(["naturalistic", "run", str(folder), "--out", str(out), "--workers", "0"])
+    seed = ["--set", "activation.enabled=false"]  # the seed's activation: FULL comes
+    code = main(["naturalistic", "run", str(folder), "--out", str(out), "--workers", "0", *seed])
     text = capsys.readouterr().out
     assert code == 0, text
     assert "| FULL | 1 |" in text and "x real time per CPU" in text

@@ -139,11 +139,15 @@ def test_totals_rates() -> None:
     assert s["x_realtime_per_cpu"] == 30.0
 
 
+SEED = {"activation": {"enabled": False}}
+
+
 def test_emergency_through_the_controller() -> None:
-    """The lead brakes hard to a stop: aebd warns, brakes and goes FULL, and the human (who
-    brakes hard too) agrees with each; the bus frames went through the real codec."""
+    """The lead brakes hard to a stop: aebd (the seed's activation) warns, brakes and goes
+    FULL, and the human (who brakes hard too) agrees with each; the frames went through the
+    real codec. With the activation gate (the default) it still warns and brakes, agreed."""
     ep = synthesize("cut_out")
-    run = run_shadow(ep, {})
+    run = run_shadow(ep, SEED)
     assert run.t_s.size == int(ep.duration_s / 0.002) + 1
     events = find_events(ep, run)
     kinds = {e.kind for e in events}
@@ -152,6 +156,19 @@ def test_emergency_through_the_controller() -> None:
     full = next(e for e in events if e.kind == "FULL")
     assert full.ttc_star_s <= 2.0 and full.peak_pressure_mpa == pytest.approx(12.0)
     assert not np.any(run.state == AebState.FAULT)
+    gated = find_events(ep, run_shadow(ep, {}))
+    assert {"FCW", "PARTIAL"} <= {e.kind for e in gated}
+    assert all(e.agreed for e in gated)
+
+
+def test_the_gate_quiets_stop_and_go() -> None:
+    """A queue that stops and starts: the seed brakes where the driver did not (and goes
+    FULL at 3 m/s); the activation gate stays quiet."""
+    ep = synthesize("stop_and_go")
+    seed = find_events(ep, run_shadow(ep, SEED))
+    assert any(e.kind == "PARTIAL" and not e.agreed for e in seed)
+    assert any(e.kind == "FULL" for e in seed)
+    assert find_events(ep, run_shadow(ep, {})) == []
 
 
 def test_quiet_following_has_no_events() -> None:

@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from aebd.config import AebdConfig, ConfigError, load_config, parse_config, with_bus_overrides
+from aebd.core.activation import ActivationParams
 from aebd.core.params import AlgorithmParams
 from aebd.core.plausibility import PlausibilityParams
 from aebd.physics.params import TyreParams, VehicleParams
@@ -46,6 +47,7 @@ def test_shipped_config_is_valid_lists_every_key_and_equals_the_defaults() -> No
         ("tyre", TyreParams),
         ("algorithm", AlgorithmParams),
         ("plausibility", PlausibilityParams),
+        ("activation", ActivationParams),
     ):
         missing = {f.name for f in fields(cls)} - set(doc[section])
         assert not missing, f"etc/aebd.toml [{section}] lacks {sorted(missing)}"
