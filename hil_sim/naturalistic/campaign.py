@@ -19,8 +19,11 @@ from pathlib import Path
 from typing import Any
 
 from hil_sim.naturalistic.episode import EpisodeError, episode_files, read_episode
-from hil_sim.naturalistic.events import KINDS, find_events, summarize
+from hil_sim.naturalistic.events import KINDS, event_window, find_events, summarize
 from hil_sim.naturalistic.shadow import ShadowError, run_shadow
+
+#: Events that get their trace window (for the report's figures): the brakings.
+BRAKING_KINDS = ("PARTIAL", "FULL")
 
 
 @dataclass(frozen=True, slots=True)
@@ -48,7 +51,11 @@ def run_episode(
     events = find_events(ep, run)
     row = summarize(ep, run, events)
     row.update(status="ok", error="", cpu_s=round(time.process_time() - t0, 3))
-    return EpisodeResult(row, [e.row() for e in events])
+    rows = [e.row() for e in events]
+    for r in rows:
+        if r["kind"] in BRAKING_KINDS:
+            r["window_json"] = json.dumps(event_window(ep, run, float(r["t_s"])))
+    return EpisodeResult(row, rows)
 
 
 def totals(rows: list[dict[str, Any]], events: list[dict[str, Any]]) -> dict[str, Any]:

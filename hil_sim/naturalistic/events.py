@@ -157,3 +157,27 @@ def summarize(ep: Episode, run: ShadowRun, events: list[Event]) -> dict[str, Any
         row[f"n_{kind.lower()}"] = len(mine)
         row[f"n_{kind.lower()}_agreed"] = sum(e.agreed for e in mine)
     return row
+
+
+def event_window(
+    ep: Episode, run: ShadowRun, t_s: float, before_s: float = 5.0, after_s: float = 8.0
+) -> dict[str, list[float]]:
+    """The run around ``t_s`` at the status rate (20 ms): gap, speeds, TTC* (capped at
+    25.5), the brake request, the state; for the report's figure of an event."""
+    t = run.status_t_s
+    m = (t >= t_s - before_s) & (t <= t_s + after_s)
+    tw = t[m]
+    t_ep = ep.t_s - ep.t_s[0]
+    k = np.minimum(np.rint(tw / TICK_S).astype(int), run.pressure_mpa.size - 1)
+    return {
+        "t_s": np.round(tw, 3).tolist(),
+        "gap_m": np.round(np.interp(tw, t_ep, ep.gap_m), 3).tolist(),
+        "ego_speed_mps": np.round(np.interp(tw, t_ep, ep.ego_speed_mps), 3).tolist(),
+        "lead_speed_mps": np.round(np.interp(tw, t_ep, ep.lead_speed_mps), 3).tolist(),
+        "ego_accel_mps2": np.round(np.interp(tw, t_ep, ep.ego_accel_mps2), 3).tolist(),
+        "ttc_star_s": np.minimum(run.ttc_s[m], 25.5).round(2).tolist(),
+        "pressure_mpa": run.pressure_mpa[np.minimum(k, run.pressure_mpa.size - 1)]
+        .round(3)
+        .tolist(),
+        "state": run.state[m].astype(float).tolist(),
+    }

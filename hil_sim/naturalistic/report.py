@@ -1,14 +1,15 @@
 """The naturalistic campaign's HTML report: the totals, the worst events, the episodes.
 
 ``write_report(OUT)`` reads ``OUT/summary.json``, ``OUT/episodes.parquet`` and
-``OUT/events.parquet`` and writes ``OUT/report.html`` (one self-contained page; the worst
-events' figures are embedded PNGs when ``OUT/events/*.png`` exist).
+``OUT/events.parquet`` and writes ``OUT/report.html`` (one self-contained page; a figure, an
+embedded PNG, for each of the worst brakings).
 """
 
 from __future__ import annotations
 
 import base64
 import html
+import io
 import json
 from pathlib import Path
 from typing import Any
@@ -68,7 +69,34 @@ def _table(rows: list[dict[str, Any]], columns: tuple[str, ...] | list[str]) -> 
     return f"<table><tr>{head}</tr>{body}</table>"
 
 
-def write_report(out_dir: Path, worst: int = 20, out: Path | None = None) -> Path:
+def event_figure(event: dict[str, Any]) -> bytes:
+    """A PNG of one braking event's window: gap and speeds, TTC*, brake request."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    w = json.loads(event["window_json"])
+    fig, ax = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
+    ax[0].plot(w["t_s"], w["gap_m"], label="gap m")
+    ax[0].plot(w["t_s"], w["ego_speed_mps"], label="ego m/s")
+    ax[0].plot(w["t_s"], w["lead_speed_mps"], label="lead m/s")
+    ax[0].legend(fontsize=7)
+    ax[1].plot(w["t_s"], w["ttc_star_s"], label="TTC* s (aebd)")
+    ax[1].plot(w["t_s"], w["ego_accel_mps2"], label="ego accel m/s2 (human)")
+    ax[1].set_ylim(-8, 12)
+    ax[1].legend(fontsize=7)
+    ax[2].plot(w["t_s"], w["pressure_mpa"], label="brake request MPa")
+    ax[2].legend(fontsize=7)
+    ax[2].set_xlabel("t s")
+    fig.suptitle(f"{event['episode']}: {event['kind']} at {event['t_s']} s", fontsize=9)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=80)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def write_report(out_dir: Path, worst: int = 20, out: Path | None = None, figures: int = 8) -> Path:
     summary = json.loads((out_dir / "summary.json").read_text(encoding="utf-8"))
     episodes = _rows(out_dir / "episodes.parquet")
     events = _rows(out_dir / "events.parquet")
@@ -102,15 +130,12 @@ def write_report(out_dir: Path, worst: int = 20, out: Path | None = None) -> Pat
     ]
     worst_rows = worst_events(events, worst)
     parts.append(_table(worst_rows, EVENT_COLUMNS))
-    figures = out_dir / "events"
-    for e in worst_rows:
-        png = figures / f"{e['episode']}_{e['kind']}_{e['t_s']:.2f}.png"
-        if png.is_file():
-            data = base64.b64encode(png.read_bytes()).decode()
-            parts.append(
-                f"<h3>{html.escape(str(e['episode']))} {e['kind']} at {e['t_s']} s</h3>"
-                f"<img src='data:image/png;base64,{data}'>"
-            )
+    for e in [e for e in worst_rows if e.get("window_json")][:figures]:
+        data = base64.b64encode(event_figure(e)).decode()
+        parts.append(
+            f"<h3>{html.escape(str(e['episode']))} {e['kind']} at {e['t_s']} s</h3>"
+            f"<img src='data:image/png;base64,{data}'>"
+        )
     parts.append("<h2>Episodes</h2>")
     if episodes:
         parts.append(_table(episodes, list(episodes[0])))

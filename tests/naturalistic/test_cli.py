@@ -31,7 +31,8 @@ def test_run_writes_tables_and_report(tmp_path: Path, capsys: pytest.CaptureFixt
     assert {e["kind"] for e in events} >= {"FCW", "PARTIAL", "FULL"}
     rows = pq.read_table(out / "episodes.parquet").to_pylist()
     assert [r["episode"] for r in rows] == ["e1"] and rows[0]["n_full"] == 1
-    assert "Worst" in (out / "report.html").read_text()
+    page = (out / "report.html").read_text()
+    assert "Worst" in page and page.count("<img src='data:image/png;base64,") == 2  # 2 brakings
 
 
 def test_settings_reach_the_controller(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
