@@ -43,9 +43,9 @@ class ActivationParams:
 
     enabled: bool = True
     system_delay_s: float = 0.3
-    partial_min_decel_mps2: float = 2.0
+    partial_min_decel_mps2: float = 2.5
     full_min_decel_mps2: float = 3.0
-    fcw_reaction_s: float = 1.2
+    fcw_reaction_s: float = 1.5
     fcw_min_decel_mps2: float = 2.5
 
     def __post_init__(self) -> None:

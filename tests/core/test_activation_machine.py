@@ -50,11 +50,11 @@ def test_zone_starts(name: str, inputs: object, seed: AebState, gated: AebState)
 
 
 def test_warning_tied_to_the_reaction_time() -> None:
-    # TTC* 5.6 s at 50 m closing at 9 m/s: after 1.2 s of reaction, 39 m to lose 9 m/s is
-    # about 1 m/s^2: no warning with the gate; the seed warns (TTC* < 6 s).
+    # TTC* 5.6 s at 50 m closing at 9 m/s: after 1.5 s of reaction, 36.5 m to lose 9 m/s is
+    # about 1.1 m/s^2: no warning with the gate; the seed warns (TTC* < 6 s).
     assert _state(SEED, [mk(-9.0)]) == (AebState.STANDBY, True)
     assert _state(GATED, [mk(-9.0)]) == (AebState.STANDBY, False)
-    # 20 m closing at 9 m/s: TTC* 2.2 s, 9^2/(2 x 9.2) = 4.4 m/s^2 after reacting: warn.
+    # 20 m closing at 9 m/s: TTC* 2.2 s, 9^2/(2 x 6.5) = 6.2 m/s^2 after reacting: warn.
     assert _state(GATED, [mk(-9.0, gap=20.0)])[1]
 
 
