@@ -36,6 +36,8 @@ PROFILES: Final[Mapping[str, Mapping[str, Mapping[str, object]]]] = {
         # The lead's acceleration bounded by the window's observations (3.2), a braking
         # ramp in progress held at its current level (issue 26: predicted to go on)
         "algorithm": {"lead_braking_ramp": False},
+        # Zones start on TTC* alone, the paper's thresholds (issue 24's activation gate off)
+        "activation": {"enabled": False},
     },
 }
 

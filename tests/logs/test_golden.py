@@ -32,6 +32,8 @@ GOLDEN = {
 }
 
 REGEN = "; if the change is intended, run tools/regen_golden.py"
+#: The golden logs are the seed's behaviour: ``profile = "paper"`` (the seed's activation,
+#: ``[activation] enabled = false``, included) replays them bit for bit.
 PAPER = profile_config("paper")
 
 

@@ -19,7 +19,8 @@ def test_run_writes_tables_and_report(tmp_path: Path, capsys: pytest.CaptureFixt
     (folder / "pairs").mkdir(parents=True)
     write_episode(folder / "pairs" / "e1.csv.gz", synthesize("cut_out"))
     out = tmp_path / "out"
-    code = main(["naturalistic", "run", str(folder), "--out", str(out), "--workers", "0"])
+    seed = ["--set", "activation.enabled=false"]  # the seed's activation: FULL comes
+    code = main(["naturalistic", "run", str(folder), "--out", str(out), "--workers", "0", *seed])
     text = capsys.readouterr().out
     assert code == 0, text
     assert "| FULL | 1 |" in text and "x real time per CPU" in text
@@ -30,7 +31,8 @@ def test_run_writes_tables_and_report(tmp_path: Path, capsys: pytest.CaptureFixt
     assert {e["kind"] for e in events} >= {"FCW", "PARTIAL", "FULL"}
     rows = pq.read_table(out / "episodes.parquet").to_pylist()
     assert [r["episode"] for r in rows] == ["e1"] and rows[0]["n_full"] == 1
-    assert "Worst" in (out / "report.html").read_text()
+    page = (out / "report.html").read_text()
+    assert "Worst" in page and page.count("<img src='data:image/png;base64,") == 2  # 2 brakings
 
 
 def test_settings_reach_the_controller(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
