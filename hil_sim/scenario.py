@@ -36,6 +36,8 @@ from hil_sim.toml_fields import (
     read_str,
     read_table,
 )
+from hil_sim.traffic import traffic_extra_problem
+from hil_sim.traffic.spec import TrafficSpec, parse_traffic
 
 __all__ = [
     "TICK_S",
@@ -93,6 +95,7 @@ class Scenario:
     expect: Expectations = field(default_factory=Expectations)
     aebd_config: tuple[tuple[str, str, object], ...] = ()  # (section, key, value) for aebd
     source: str = ""
+    traffic: TrafficSpec | None = None  # SUMO traffic instead of the scripted lead
 
     def aebd_config_doc(self) -> dict[str, dict[str, object]]:
         """The scenario's settings for the controller (e.g. the radar period), as TOML tables."""
@@ -109,13 +112,15 @@ class Scenario:
 # --- sections ------------------------------------------------------------------------------
 
 
-def _lead(data: dict[str, Any]) -> tuple[float, float, bool, LeadParams, CutIn | None]:
+def _lead(
+    data: dict[str, Any], present_default: bool = True
+) -> tuple[float, float, bool, LeadParams, CutIn | None]:
     t = read_table(data, "lead")
     p = "lead."
     check_keys(
         t, p, {"speed_kph", "speed_mps", "gap_m", "present", "jerk_mps3", "segments", "cut_in"}
     )
-    present = read_bool(t, "present", p, True)
+    present = read_bool(t, "present", p, present_default)
     speed = read_speed(t, "speed", p, 0.0 if not present else None)
     gap = read_num(t, "gap_m", p, 1000.0 if not present else None, lo=0.1, hi=1000.0)
     jerk = read_num(t, "jerk_mps3", p, 10.0, lo=0.1, hi=1000.0)
@@ -391,18 +396,25 @@ def parse_scenario(data: dict[str, Any], name: str, source: str = "") -> Scenari
             "faults",
             "expect",
             "aebd",
+            "traffic",
         },
     )
+    traffic = parse_traffic(data)
+    if traffic is not None and (problem := traffic_extra_problem()) is not None:
+        raise ScenarioError(f"traffic: {problem}")
     ego = read_table(data, "ego")
     check_keys(ego, "ego.", {"speed_kph", "speed_mps"})
     ego_speed = read_speed(ego, "speed", "ego.")
-    lead_speed, gap, present, lead, cut = _lead(data)
+    # a traffic scenario's lead is SUMO's: no scripted one unless it asks for it
+    lead_speed, gap, present, lead, cut = _lead(data, traffic is None)
     plant, grade = _plant(data)
     try:
         return Scenario(
             name=read_str(data, "name", "", name),
             description=read_str(data, "description", "", ""),
-            duration_s=read_num(data, "duration_s", "", lo=TICK_S, hi=600.0),
+            duration_s=read_num(
+                data, "duration_s", "", lo=TICK_S, hi=600.0 if traffic is None else 7200.0
+            ),
             ego_speed_mps=ego_speed,
             lead_speed_mps=lead_speed,
             gap_m=gap,
@@ -418,6 +430,7 @@ def parse_scenario(data: dict[str, Any], name: str, source: str = "") -> Scenari
             expect=_expect(data),
             aebd_config=_aebd(data),
             source=source,
+            traffic=traffic,
         )
     except ScenarioError:
         raise

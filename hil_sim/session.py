@@ -52,11 +52,56 @@ def run_scenario(
     """One run; with ``vehicle`` (a car profile, ``bus`` the :class:`Channels` of its
     roles) the car's own frames on its channels and the plant on the car's parameters."""
     car: CarLink | None = None
-    if vehicle is not None:
-        sim = Simulation(vehicle_scenario(scenario, vehicle), db)
-        car = CarLink(sim, vehicle, codec if codec is not None else ProfileCodec(vehicle))
-    else:
-        sim = Simulation(scenario, db)
+    sc = vehicle_scenario(scenario, vehicle) if vehicle is not None else scenario
+    sim = new_simulation(sc, db)
+    try:
+        if vehicle is not None:
+            car = CarLink(sim, vehicle, codec if codec is not None else ProfileCodec(vehicle))
+        log, late = _run(
+            sim,
+            bus,
+            mode,
+            bus_name,
+            after_clock,
+            recorder,
+            options,
+            progress,
+            controller_alive,
+            car,
+        )
+    finally:
+        if sim.world is not None:
+            sim.world.close()
+    report = build_report(sim, log)
+    if mode == "realtime":
+        report["late_ticks"] = late
+    if car is not None:
+        report["vehicle"] = car.profile.name
+        report["radar_scans"] = car.frames.scans
+    return RunResult(sim, log, report)
+
+
+def new_simulation(scenario: Scenario, db: AebDatabase | None = None) -> Simulation:
+    """The scenario's simulation: SUMO traffic's when it has a ``[traffic]`` table."""
+    if scenario.traffic is None:
+        return Simulation(scenario, db)
+    from hil_sim.traffic.simulation import traffic_simulation  # the traffic extra
+
+    return traffic_simulation(scenario, db)
+
+
+def _run(
+    sim: Simulation,
+    bus: can.BusABC | Channels,
+    mode: Mode,
+    bus_name: str,
+    after_clock: Callable[[], object] | None,
+    recorder: Recorder | None,
+    options: LockstepOptions,
+    progress: Callable[[int], None] | None,
+    controller_alive: Callable[[], bool] | None,
+    car: CarLink | None,
+) -> tuple[RunLog, int]:
     late = 0
     if mode == "lockstep":
         log = run_lockstep(
@@ -80,13 +125,7 @@ def run_scenario(
             progress=progress,
             car=car,
         )
-    report = build_report(sim, log)
-    if mode == "realtime":
-        report["late_ticks"] = late
-    if car is not None:
-        report["vehicle"] = car.profile.name
-        report["radar_scans"] = car.frames.scans
-    return RunResult(sim, log, report)
+    return log, late
 
 
 def write_report(report: dict[str, Any], path: Path) -> None:

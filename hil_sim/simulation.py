@@ -14,6 +14,8 @@ moves the world to tick ``k + 1``. The command received at tick ``k`` takes effe
 
 from __future__ import annotations
 
+from typing import Protocol
+
 from aebd.codec import (
     AebBrakeCmd,
     AebDatabase,
@@ -36,6 +38,19 @@ from hil_sim.trace import Trace
 POWERTRAIN_EVERY = 5  # 10 ms
 DRIVER_INPUT_EVERY = 10  # 20 ms
 NO_COMMAND = AebBrakeCmd(0.0, False, 0)
+
+
+class WorldHook(Protocol):
+    """A world that moves the lead and drives the ego instead of the scenario's script
+    (SUMO traffic: :mod:`hil_sim.traffic.simulation`)."""
+
+    def drive(
+        self, sim: Simulation, inputs: driver.DriverInputs, dt_s: float
+    ) -> driver.DriverState: ...
+
+    def move(self, sim: Simulation) -> None: ...
+
+    def close(self) -> None: ...
 
 
 class Simulation:
@@ -66,6 +81,10 @@ class Simulation:
         self.collision = False
         self.impact_speed_mps = 0.0
         self.trace = Trace()
+        self.trace_every = 1  # a long traffic run keeps every n-th tick only
+        self.world: WorldHook | None = None
+        self.yaw_rate_radps = 0.0  # a straight road, unless a world says otherwise
+        self.steering_angle_rad = 0.0
 
     @property
     def t_s(self) -> float:
@@ -142,6 +161,39 @@ class Simulation:
         abs0 = self.abs
         p_front0 = abs0.pressure_mpa(abs0.front)
         p_rear0 = abs0.pressure_mpa(abs0.rear)
+        if self.tick % self.trace_every == 0:
+            self._record(t, cmd, p_front0, p_rear0)
+        dt = TICK_S
+        plant = sc.plant
+        veh = plant.vehicle
+        inputs = driver.DriverInputs(t, self.ego.speed_mps, cmd.brake_req_active, sc.road_grade_pct)
+        world = self.world
+        if world is None:
+            self.driver = driver.step(self.driver, inputs, dt, sc.driver, veh)
+        else:
+            self.driver = world.drive(self, inputs, dt)
+        self._advance_plant(cmd, abs0, p_front0, p_rear0)
+        if world is None:
+            self.lead = lead.step(self.lead, t, dt, sc.lead)
+            self.tick += 1
+        else:
+            self.tick += 1
+            world.move(self)
+        if sc.cut_in is not None and not self.lead_visible and self.t_s >= sc.cut_in.time_s:
+            self.lead_visible = True
+            self.lead = lead.LeadState(
+                self.ego.position_m + sc.cut_in.gap_m,
+                self.lead.speed_mps,
+                self.lead.accel_mps2,
+                self.lead.segment,
+                self.lead.segment_done,
+            )
+        if self.lead_visible and self.gap_m <= 0.0:
+            self.collision = True
+            self.impact_speed_mps = self.ego.speed_mps - self.lead.speed_mps
+        self.active_cmd = self.pending_cmd
+
+    def _record(self, t: float, cmd: AebBrakeCmd, p_front0: float, p_rear0: float) -> None:
         self.trace.record(
             t,
             self.ego,
@@ -156,16 +208,15 @@ class Simulation:
             self.body,
             self.accelerometer_mps2,
         )
+
+    def _advance_plant(
+        self, cmd: AebBrakeCmd, abs0: abs_model.AbsState, p_front0: float, p_rear0: float
+    ) -> None:
+        """Hydraulics, ABS, vehicle and body over one tick."""
+        sc = self.scenario
         dt = TICK_S
         plant = sc.plant
         veh = plant.vehicle
-        self.driver = driver.step(
-            self.driver,
-            driver.DriverInputs(t, self.ego.speed_mps, cmd.brake_req_active, sc.road_grade_pct),
-            dt,
-            sc.driver,
-            veh,
-        )
         self.hyd = hydraulics.step(
             self.hyd,
             hydraulics.HydraulicsInputs(
@@ -204,18 +255,3 @@ class Simulation:
                 self.body, self.ego.fx_front_n + self.ego.fx_rear_n, self._body_tick
             )
         self.accelerometer_mps2 = self._accelerometer()
-        self.lead = lead.step(self.lead, t, dt, sc.lead)
-        self.tick += 1
-        if sc.cut_in is not None and not self.lead_visible and self.t_s >= sc.cut_in.time_s:
-            self.lead_visible = True
-            self.lead = lead.LeadState(
-                self.ego.position_m + sc.cut_in.gap_m,
-                self.lead.speed_mps,
-                self.lead.accel_mps2,
-                self.lead.segment,
-                self.lead.segment_done,
-            )
-        if self.lead_visible and self.gap_m <= 0.0:
-            self.collision = True
-            self.impact_speed_mps = self.ego.speed_mps - self.lead.speed_mps
-        self.active_cmd = self.pending_cmd

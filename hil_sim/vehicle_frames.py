@@ -33,7 +33,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Final
+from typing import Final, Protocol
 
 from aebd.codec import CanFrame
 from aebd.vehicles import VehicleProfile
@@ -45,6 +45,18 @@ from hil_sim.sensors.tracks import EgoTruth, TrackRadar, TrackRadarParams, Track
 from hil_sim.simulation import Simulation
 
 _EPS_S: Final = 1e-9
+
+
+class TrackSource(Protocol):
+    """What makes the track list: :class:`TrackRadar` on the straight road, a world's own
+    (SUMO traffic: ``sim.world.track_radar(params)``)."""
+
+    @property
+    def scans(self) -> int: ...
+
+    def measure(
+        self, tick: int, lead: LeadTruth, ego: EgoTruth
+    ) -> list[TrackReport | None] | None: ...
 
 
 @dataclass(frozen=True, slots=True)
@@ -74,8 +86,8 @@ def truth_of(sim: Simulation) -> CarTruth:
         "accel_pedal_pct": drv.accel_pedal_pct,
         "brake_pedal": drv.brake_pedal,
         "aeb_switch_on": drv.aeb_switch_on,
-        "yaw_rate_radps": 0.0,  # straight road
-        "steering_angle_rad": 0.0,
+        "yaw_rate_radps": sim.yaw_rate_radps,  # 0 on the straight road, SUMO's path else
+        "steering_angle_rad": sim.steering_angle_rad,
     }
     return CarTruth(values, sim.lead_truth(), EgoTruth(ego.position_m, ego.speed_mps))
 
@@ -140,7 +152,7 @@ class VehicleFrames:
         self.lead_message = lead_spec.message if lead_spec is not None else None
         read = set(codec.received_messages().values())
         self._slots: list[_Slot] = []
-        self.track_radar: TrackRadar | None = None
+        self.track_radar: TrackSource | None = None
         self.radar: Radar | None = None
         phase = 0
         for name, spec in profile.messages.items():
@@ -168,7 +180,8 @@ class VehicleFrames:
                 dropout_prob=r.dropout_prob,
                 seed=r.seed,
             )
-            self.track_radar = TrackRadar(params, TICK_S)
+            own = getattr(sim.world, "track_radar", None)
+            self.track_radar = own(params) if own is not None else TrackRadar(params, TICK_S)
         self.faults = VehicleFaults(profile, codec, sc.faults, sim.faults)
         self.scans = 0
 

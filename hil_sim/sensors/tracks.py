@@ -140,8 +140,9 @@ class EgoTruth:
 
 
 @dataclass(slots=True)
-class _Object:
-    """A target the radar may track: position relative to the ego, ground speed."""
+class RadarObject:
+    """A target the radar may track: position relative to the ego (radar coordinates,
+    lateral positive left), relative speed along the radar's axis."""
 
     key: str
     long_m: float
@@ -178,40 +179,43 @@ class TrackRadar:
         self._history.append((lead, ego))
         if tick % self.period_ticks:
             return None
-        self.scans += 1
         seen_lead, seen_ego = self._history[0]
-        objects = self._objects(seen_lead, seen_ego)
+        return self.scan(self._objects(seen_lead, seen_ego))
+
+    def scan(self, objects: list[RadarObject]) -> list[TrackReport | None]:
+        """One scan of these objects (a world that places its own: SUMO traffic)."""
+        self.scans += 1
         return self._reports(objects)
 
     # -- the world the radar looks at ---------------------------------------------------
 
-    def _objects(self, lead: LeadTruth, ego: EgoTruth) -> list[_Object]:
+    def _objects(self, lead: LeadTruth, ego: EgoTruth) -> list[RadarObject]:
         p = self.params
-        cars: list[_Object] = []
+        cars: list[RadarObject] = []
         if lead.present and p.min_range_m <= lead.gap_m <= p.max_range_m:
-            cars.append(_Object("lead", lead.gap_m, 0.0, lead.rel_speed_mps, True))
+            cars.append(RadarObject("lead", lead.gap_m, 0.0, lead.rel_speed_mps, True))
         for i in range(p.adjacent_cars):
             gap = p.adjacent_gap_m * (1 + i) + 8.0 * math.sin(0.05 * ego.x_m / (1 + i))
             if p.min_range_m <= gap <= p.max_range_m:
                 lat, rel_v = p.adjacent_lateral_m, p.adjacent_rel_speed_mps
-                cars.append(_Object(f"adj{i}", gap, lat, rel_v, True))
-        out: list[_Object] = []
+                cars.append(RadarObject(f"adj{i}", gap, lat, rel_v, True))
+        out: list[RadarObject] = []
         for car in cars:
             out.append(car)
             if random.Random(f"{p.seed}:{car.key}").random() < p.duplicate_prob:
                 out.append(
-                    _Object(
+                    RadarObject(
                         f"{car.key}#2", car.long_m + 0.3, car.lat_m + 0.2, car.rel_speed_mps, True
                     )
                 )
         out.extend(self._roadside(ego))
         return out
 
-    def _roadside(self, ego: EgoTruth) -> list[_Object]:
+    def _roadside(self, ego: EgoTruth) -> list[RadarObject]:
         """Posts either side and overhead structures, fixed in the world (seeded per index,
         so the same road is seen whatever the scan times)."""
         p = self.params
-        out: list[_Object] = []
+        out: list[RadarObject] = []
         first = math.floor((ego.x_m + p.min_range_m) / p.clutter_spacing_m)
         last = math.floor((ego.x_m + p.max_range_m) / p.clutter_spacing_m)
         for i in range(first, last + 1):
@@ -230,7 +234,7 @@ class TrackRadar:
             rel_x = x - ego.x_m
             # tracked from its detection range on, for its life (as road driven past it)
             if tracked and p.min_range_m <= rel_x <= detect_m and detect_m - rel_x <= life_m:
-                out.append(_Object(f"post{i}", rel_x, lat, -ego.speed_mps, False))
+                out.append(RadarObject(f"post{i}", rel_x, lat, -ego.speed_mps, False))
         for j in range(
             math.floor((ego.x_m + p.overhead_vanish_m) / p.overhead_spacing_m),
             math.floor((ego.x_m + p.max_range_m) / p.overhead_spacing_m) + 1,
@@ -240,7 +244,7 @@ class TrackRadar:
             rel_x = x - ego.x_m
             if p.overhead_vanish_m <= rel_x <= p.max_range_m:
                 out.append(
-                    _Object(f"overhead{j}", rel_x, r.uniform(-1.5, 1.5), -ego.speed_mps, False)
+                    RadarObject(f"overhead{j}", rel_x, r.uniform(-1.5, 1.5), -ego.speed_mps, False)
                 )
         self._forget_behind(first)
         return out
@@ -251,7 +255,7 @@ class TrackRadar:
 
     # -- the track list ------------------------------------------------------------------
 
-    def _reports(self, objects: list[_Object]) -> list[TrackReport | None]:
+    def _reports(self, objects: list[RadarObject]) -> list[TrackReport | None]:
         p = self.params
         rng = self._rng
         scan_s = 1.0 / p.rate_hz

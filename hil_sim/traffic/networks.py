@@ -35,6 +35,8 @@ KINDS = ("straight", "curve", "s_bend", "on_ramp", "rural", "oval", "rural_loop"
 #: where the curve (and the S-bend) begins, along the ego's road
 ENTRY_M = 700.0
 LANE_WIDTH_M = 3.5
+#: part of a network's cache key: changed whenever netconvert's options change
+BUILD_OPTIONS = "precision4"
 
 
 class NetworkError(ValueError):
@@ -65,7 +67,7 @@ class NetworkSpec:
             raise NetworkError(f"speed_limit_mps = {self.speed_limit_mps!r}: must be in [5, 70]")
 
     def key(self) -> str:
-        text = json.dumps(asdict(self), sort_keys=True) + sumo_version()
+        text = json.dumps(asdict(self), sort_keys=True) + sumo_version() + BUILD_OPTIONS
         return f"{self.kind}-{hashlib.sha256(text.encode()).hexdigest()[:12]}"
 
 
@@ -339,6 +341,9 @@ def build(spec: NetworkSpec, out_dir: Path | None = None) -> Path:
             "true",
             "--no-warnings",
             "true",
+            # 0.1 mm, not 1 cm: the ego's yaw rate comes from its lane's curvature
+            "--precision",
+            "4",
         ]
         res = subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=False)
         if res.returncode != 0 or not (folder / "net.net.xml").is_file():

@@ -1,0 +1,121 @@
+"""Events SUMO does not make by itself, injected through TraCI (libsumo) at their time.
+
+- ``brake``: the vehicle (``lead``: the ego's lead at that time) brakes at ``decel_mps2``
+  (no limit of its driver model: speed mode 0) down to ``until_speed_mps``, holds that
+  speed ``hold_s``, then drives on its own again.
+- ``cut_in``: a car is put in the next lane ``gap_m`` ahead of the ego at the ego's speed
+  plus ``rel_speed_mps`` and, one step later, changes into the ego's lane (no courtesy:
+  lane-change mode 0); it holds its speed for 4 s.
+- ``cut_out``: the lead changes to the next lane, revealing what is ahead of it (a placed
+  vehicle at speed 0 is a stopped car).
+- ``lane_change``: a placed vehicle to the lane ``lane_offset`` from the ego's.
+
+Each event that distracts the ego's driver is an *injected emergency*; :attr:`fired` has
+(event, time, vehicle) of each, for the campaign's avoided share and impact speed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from hil_sim.traffic.spec import TrafficEvent
+from hil_sim.traffic.world import EGO, World
+
+CUT_IN_HOLD_S = 4.0
+
+
+@dataclass(slots=True)
+class _Braking:
+    vehicle: str
+    speed_mps: float
+    event: TrafficEvent
+    held_since: float | None = None
+
+
+@dataclass(slots=True)
+class Events:
+    world: World
+    pending: list[TrafficEvent]
+    on_distract: list[object] = field(default_factory=list)
+    fired: list[tuple[TrafficEvent, float, str]] = field(default_factory=list)
+    _braking: list[_Braking] = field(default_factory=list)
+    _lane_change_next: list[tuple[str, int]] = field(default_factory=list)
+    _release_at: list[tuple[float, str]] = field(default_factory=list)
+    _n: int = 0
+
+    def update(self, t_s: float) -> bool:
+        """Fire what is due at ``t_s``, step what runs; True when the driver is to be
+        distracted now."""
+        w = self.world
+        distract = False
+        for changing, lane in self._lane_change_next:
+            if w.exists(changing):
+                w.change_lane(changing, lane)
+        self._lane_change_next.clear()
+        while self.pending and self.pending[0].time_s <= t_s + 1e-9:
+            ev = self.pending.pop(0)
+            vid = self._fire(ev, t_s)
+            if vid is not None:
+                self.fired.append((ev, t_s, vid))
+                distract = distract or ev.distract
+        self._step_braking(t_s)
+        for when, released in [r for r in self._release_at if r[0] <= t_s]:
+            self._release_at.remove((when, released))
+            if w.exists(released):
+                w.hold_speed(released, None)
+        return distract
+
+    def _target(self, name: str) -> str | None:
+        if name == "lead":
+            lead = self.world.leader
+            return lead.vehicle_id if lead is not None else None
+        return name if self.world.exists(name) else None
+
+    def _fire(self, ev: TrafficEvent, t_s: float) -> str | None:
+        w = self.world
+        ego_lane = w.ego_lane_index()
+        if ev.kind == "brake":
+            vid = self._target(ev.vehicle)
+            if vid is None:
+                return None
+            w.keep_lane(vid)
+            self._braking.append(_Braking(vid, w.speed_of(vid), ev))
+            return vid
+        if ev.kind == "cut_in":
+            self._n += 1
+            vid = f"cut_in{self._n}"
+            lane = ego_lane + ev.lane_offset
+            front = w.ego_lane_position_m() + ev.gap_m + 4.6
+            w.add_vehicle_here(vid, lane, front, w.ego_speed_mps + ev.rel_speed_mps, "car")
+            w.hold_speed(vid, w.ego_speed_mps + ev.rel_speed_mps)
+            self._lane_change_next.append((vid, ego_lane))
+            self._release_at.append((t_s + CUT_IN_HOLD_S, vid))
+            return vid
+        if ev.kind == "cut_out":
+            vid = self._target("lead")
+            if vid is None:
+                return None
+            w.change_lane(vid, ego_lane + ev.lane_offset)
+            return vid
+        vid = self._target(ev.vehicle)  # lane_change
+        if vid is None or vid == EGO:
+            return None
+        w.change_lane(vid, ego_lane + ev.lane_offset)
+        return vid
+
+    def _step_braking(self, t_s: float) -> None:
+        w = self.world
+        dt = w.step_s
+        for b in list(self._braking):
+            if not w.exists(b.vehicle):
+                self._braking.remove(b)
+                continue
+            ev = b.event
+            if b.held_since is None:
+                b.speed_mps = max(b.speed_mps - ev.decel_mps2 * dt, ev.until_speed_mps)
+                if b.speed_mps <= ev.until_speed_mps:
+                    b.held_since = t_s
+                w.hold_speed(b.vehicle, b.speed_mps)
+            elif t_s - b.held_since >= ev.hold_s:
+                w.hold_speed(b.vehicle, None)
+                self._braking.remove(b)

@@ -1,0 +1,115 @@
+"""The ego in SUMO: moved to exactly where the plant is, every 10 ms; the same seed gives
+the same traffic; the lead is the in-lane vehicle ahead (ground truth); the yaw rate is the
+path's curvature times the speed; the other drivers see the ego (no controller here: the
+plant and its driver alone)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import pytest
+
+from hil_sim.scenario import ScenarioError
+from hil_sim.simulation import Simulation
+from hil_sim.traffic.simulation import TrafficWorld, traffic_simulation
+from tests.traffic.harness import scenario_of
+from tests.traffic.sumo_required import needs_sumo
+
+pytestmark = needs_sumo
+
+
+def _doc(**traffic: Any) -> dict[str, Any]:
+    t: dict[str, Any] = {"network": "straight", "lanes": 3, "ego_lane": 1, "ego_start_m": 300.0}
+    t.update(traffic)
+    return {"name": "t", "duration_s": 6.0, "ego": {"speed_kph": 90}, "traffic": t}
+
+
+def _drive(doc: dict[str, Any], seconds: float) -> tuple[Simulation, TrafficWorld, list[Any]]:
+    sim = traffic_simulation(scenario_of(doc))
+    world = sim.world
+    assert isinstance(world, TrafficWorld)
+    seen = []
+    try:
+        while sim.t_s < seconds - 1e-9:
+            sim.advance()
+            if sim.tick % 5 == 0:
+                w = world.world
+                seen.append((sim.tick, w.ego_distance_m - sim.ego.position_m, sim.gap_m))
+    finally:
+        world.close()
+    return sim, world, seen
+
+
+def test_the_ego_is_where_the_plant_is_and_the_same_seed_is_the_same_traffic() -> None:
+    doc = _doc(flow_veh_per_h=3000.0, warmup_s=30.0, seed=7)
+    sim_a, world_a, seen_a = _drive(doc, 4.0)
+    offsets = [off for _k, off, _g in seen_a]
+    assert max(offsets) - min(offsets) < 1e-6  # SUMO's ego moved exactly as the plant
+    assert world_a.truth.distance_m == pytest.approx(sim_a.ego.position_m, abs=0.3)
+    sim_b, _w, seen_b = _drive(doc, 4.0)
+    assert seen_a == seen_b and sim_a.trace.gap_m == sim_b.trace.gap_m
+    doc["traffic"]["seed"] = 8
+    _s, _w, seen_c = _drive(doc, 4.0)
+    assert [g for *_x, g in seen_c] != [g for *_x, g in seen_a]
+
+
+def test_the_lead_is_the_car_ahead_in_the_ego_lane_only() -> None:
+    doc = _doc(
+        vehicles_placed=[
+            {"id": "beside", "lane_offset": 1, "gap_m": 10.0, "speed_kph": 90},
+            {"id": "ahead", "lane_offset": 0, "gap_m": 40.0, "speed_kph": 90},
+        ]
+    )
+    sim, world, _seen = _drive(doc, 1.0)
+    assert sim.lead_visible and world.world.leader is not None
+    assert world.world.leader.vehicle_id == "ahead"
+    assert sim.gap_m == pytest.approx(40.0, abs=0.5)
+
+
+@pytest.mark.parametrize("radius_m", [300.0, 1000.0])
+def test_the_yaw_rate_is_the_path_curvature_times_the_speed(radius_m: float) -> None:
+    doc = _doc(network="curve", radius_m=radius_m, lanes=2, ego_lane=0, ego_start_m=690.0)
+    doc["ego"] = {"speed_kph": 72}
+    sim, _w, _seen = _drive(doc, 4.0)  # 80 m into the curve, lane 0: the outer one
+    expected = sim.ego.speed_mps / (radius_m + 3.5 / 2.0)
+    assert sim.yaw_rate_radps == pytest.approx(expected, rel=0.08)
+    assert sim.steering_angle_rad > 0.0  # turning left
+
+
+def test_the_other_drivers_react_to_the_ego() -> None:
+    doc = _doc(
+        ego_lane=0,
+        lanes=1,
+        vehicles_placed=[{"id": "behind", "lane_offset": 0, "gap_m": -60.0, "speed_kph": 90}],
+    )
+    doc["ego"] = {"speed_kph": 90}
+    doc["driver"] = {"brake_events": [[1.0, 6.0]]}  # the ego's driver brakes hard at 1 s
+    doc["traffic"]["ego_driver"] = "cruise"
+    sim = traffic_simulation(scenario_of(doc))
+    world = sim.world
+    assert isinstance(world, TrafficWorld)
+    try:
+        while sim.t_s < 4.0:
+            sim.advance()
+        follower_mps = world.world.speed_of("behind")
+    finally:
+        world.close()
+    assert sim.ego.speed_mps < 20.0
+    assert follower_mps < 22.0  # it slowed behind the ego
+
+
+def test_a_bad_traffic_table_is_one_line() -> None:
+    with pytest.raises(ScenarioError, match=r"^traffic\.events\[0\]\.kind: 'teleport' is not"):
+        scenario_of(_doc(events=[{"kind": "teleport", "time_s": 1.0}]))
+    with pytest.raises(ScenarioError, match=r"^traffic\.radius_m = 50\.0: must be in"):
+        scenario_of(_doc(network="curve", radius_m=50.0))
+
+
+def test_math_of_the_truth_ttc() -> None:
+    from hil_sim.traffic.truth import ttc_constant_accel_s
+
+    assert ttc_constant_accel_s(30.0, 10.0, 0.0) == pytest.approx(3.0)
+    assert ttc_constant_accel_s(30.0, 0.0, 0.0) == math.inf
+    # lead braking at 6 m/s^2 from equal speed: 30 = 3 t^2 -> t = sqrt(10)
+    assert ttc_constant_accel_s(30.0, 0.0, 6.0) == pytest.approx(math.sqrt(10.0))
