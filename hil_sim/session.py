@@ -72,13 +72,24 @@ def run_scenario(
     finally:
         if sim.world is not None:
             sim.world.close()
-    report = build_report(sim, log)
+    report = _report(sim, log)
     if mode == "realtime":
         report["late_ticks"] = late
     if car is not None:
         report["vehicle"] = car.profile.name
         report["radar_scans"] = car.frames.scans
     return RunResult(sim, log, report)
+
+
+def _report(sim: Simulation, log: RunLog) -> dict[str, Any]:
+    if sim.world is None:
+        return build_report(sim, log)
+    from hil_sim.traffic.metrics import long_run_report
+    from hil_sim.traffic.simulation import traffic_report
+
+    report = build_report(sim, log) if sim.trace_every == 1 else long_run_report(sim, log)
+    report.update(traffic_report(sim, log) or {})
+    return report
 
 
 def new_simulation(scenario: Scenario, db: AebDatabase | None = None) -> Simulation:

@@ -6,7 +6,9 @@ grid axes (their product, in file order); for each point, ``samples`` draws of t
 axes. A run's seed is derived from the campaign seed, the base, the grid point and the
 sample number (SHA-256), never from the order in which runs happen to be executed; the
 random axes are drawn from ``random.Random(seed)``, and with random axes the radar's own
-seed (``radar.seed``) is the run's seed too, unless an axis sets it.
+seed (``radar.seed``) is the run's seed too, unless an axis sets it. A SUMO traffic base
+(``[traffic]``) gets the run's seed as its traffic's seed (``traffic.seed``) unless an axis
+sets it: each sample is other traffic.
 """
 
 from __future__ import annotations
@@ -95,6 +97,7 @@ def expand(spec: CampaignSpec) -> list[RunSpec]:
     grid_axes = [a for a in spec.axes if not a.random]
     rand_axes = [a for a in spec.axes if a.random]
     sets_seed = any(a.key == "radar.seed" for a in spec.axes)
+    sets_traffic_seed = any(a.key == "traffic.seed" for a in spec.axes)
     points = list(itertools.product(*(a.values for a in grid_axes)))
     runs: list[RunSpec] = []
     seen: dict[str, str] = {}
@@ -110,6 +113,8 @@ def expand(spec: CampaignSpec) -> list[RunSpec]:
                 overrides: dict[str, object] = dict(params)
                 if rand_axes and not sets_seed:
                     overrides["radar.seed"] = seed
+                if "traffic" in base_doc and not sets_traffic_seed:
+                    overrides["traffic.seed"] = seed
                 where = f"{label} {json.dumps(params)}" if params else label
                 try:
                     doc = with_overrides(base_doc, overrides)

@@ -18,20 +18,23 @@ from __future__ import annotations
 
 import itertools
 import math
+import random
 from dataclasses import replace
 from pathlib import Path
 
 from aebd.codec import AebDatabase
 from hil_sim.models import driver
 from hil_sim.models.lead import LeadState
+from hil_sim.runlog import RunLog
 from hil_sim.scenario import TICK_S, Scenario
 from hil_sim.sensors.tracks import TrackRadarParams
 from hil_sim.simulation import Simulation
 from hil_sim.traffic.ego_driver import FollowingDriver, LeadSeen
 from hil_sim.traffic.events import Events
+from hil_sim.traffic.metrics import traffic_metrics
 from hil_sim.traffic.networks import layout
 from hil_sim.traffic.radar import Post, TrafficTrackRadar, posts_along
-from hil_sim.traffic.spec import TrafficSpec
+from hil_sim.traffic.spec import TrafficEvent, TrafficSpec
 from hil_sim.traffic.truth import TruthLog, ttc_constant_accel_s
 from hil_sim.traffic.world import Other, Pose, TrafficError, World
 
@@ -39,6 +42,8 @@ STEER_RATIO = 14.3
 #: parked car: its centre this far beyond the road's edge plus half a car's width
 PARKED_HALF_WIDTH_M = 0.9
 POST_OFFSET_M = 1.2
+#: no injected emergency in the last seconds of a run (its outcome would be cut off)
+EMERGENCY_MARGIN_S = 15.0
 
 
 class TrafficWorld:
@@ -71,7 +76,7 @@ class TrafficWorld:
         self.every = max(1, round(spec.step_s / TICK_S))
         self.offset_m = w.ego_distance_m - sim.ego.position_m
         self.driver = FollowingDriver(sim.scenario.driver, sim.scenario.plant.vehicle)
-        self.events = Events(w, list(spec.events))
+        self.events = Events(w, merged_events(spec, sim.scenario.duration_s, w.lanes_of_ego_road))
         self.truth = TruthLog()
         self._wheelbase_m = sim.scenario.plant.vehicle.wheelbase_m
         self._set_lead(sim)
@@ -207,7 +212,45 @@ def traffic_simulation(
         raise ValueError(f"scenario {scenario.name} has no [traffic] table")
     sim = Simulation(scenario, db)
     sim.world = TrafficWorld(sim, spec, cache)
+    sim.trace_every = spec.trace_every
     return sim
+
+
+def merged_events(spec: TrafficSpec, duration_s: float, lanes: int) -> list[TrafficEvent]:
+    """The scenario's events and, every ``emergency_every_s`` or so (seeded), an injected
+    emergency: the lead brakes at 6-9 m/s^2, or (with a next lane) a car cuts in 15-30 m
+    ahead at 20-40 km/h less."""
+    out = list(spec.events)
+    if spec.emergency_every_s > 0.0:
+        rng = random.Random(spec.seed * 7919 + 17)
+        every = spec.emergency_every_s
+        t = every * rng.uniform(0.5, 1.0)
+        while t < duration_s - EMERGENCY_MARGIN_S:
+            if lanes > 1 and rng.random() < 0.5:
+                ev = TrafficEvent(
+                    "cut_in",
+                    round(t, 2),
+                    gap_m=rng.uniform(15.0, 30.0),
+                    rel_speed_mps=-rng.uniform(20.0, 40.0) / 3.6,
+                    lane_offset=1 if spec.ego_lane + 1 < lanes else -1,
+                )
+            else:
+                ev = TrafficEvent(
+                    "brake", round(t, 2), decel_mps2=rng.uniform(6.0, 9.0), hold_s=4.0
+                )
+            out.append(ev)
+            t += every * rng.uniform(0.75, 1.25)
+    return sorted(out, key=lambda e: e.time_s)
+
+
+def traffic_report(sim: Simulation, log: RunLog) -> dict[str, object] | None:
+    """The traffic columns of a run's report (None: not a traffic run)."""
+    w = traffic_world(sim)
+    if w is None:
+        return None
+    w.close()
+    fired = [t for ev, t, _v in w.events.fired if ev.distract]
+    return traffic_metrics(sim, log, w.truth, fired)
 
 
 def traffic_world(sim: Simulation) -> TrafficWorld | None:

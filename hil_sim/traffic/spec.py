@@ -85,6 +85,8 @@ class TrafficSpec:
     placed: tuple[PlacedVehicle, ...] = ()
     parked: tuple[Parked, ...] = ()
     events: tuple[TrafficEvent, ...] = ()
+    emergency_every_s: float = 0.0  # injected emergencies at seeded times (0: none)
+    trace_every: int = 1  # keep every n-th tick of the trace (hours of traffic: 50)
 
 
 def _int(t: dict[str, Any], key: str, p: str, default: int, lo: int, hi: int) -> int:
@@ -192,6 +194,8 @@ def parse_traffic(data: dict[str, Any]) -> TrafficSpec | None:
             "vehicles_placed",
             "parked",
             "events",
+            "emergency_every_s",
+            "trace_every",
         },
     )
     net = _network(t)
@@ -222,4 +226,6 @@ def parse_traffic(data: dict[str, Any]) -> TrafficSpec | None:
         placed=tuple(_placed(q, v) for q, v in _tables(t, "vehicles_placed", p)),
         parked=tuple(parked),
         events=events,
+        emergency_every_s=read_num(t, "emergency_every_s", p, 0.0, lo=0.0, hi=86400.0),
+        trace_every=_int(t, "trace_every", p, 1, 1, 5000),
     )

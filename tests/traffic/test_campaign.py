@@ -1,0 +1,52 @@
+"""Traffic hours as a campaign: the shipped campaign expands into 20 runs of 30 min, each its
+own traffic (the run's seed); one short run through the campaign's worker (aebd in
+process) gives the traffic columns: distance, activations per 1,000 km and unprompted,
+injected emergencies, the activations' places for the map."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import pytest
+
+from hil_sim.campaign.docs import with_overrides
+from hil_sim.campaign.runs import expand
+from hil_sim.campaign.spec import load_campaign
+from hil_sim.campaign.worker import execute_run
+from tests.traffic.sumo_required import needs_sumo
+
+pytestmark = needs_sumo
+
+
+def test_the_shipped_campaign_is_twenty_seeds_of_half_an_hour() -> None:
+    spec = load_campaign("traffic_highway")
+    runs = expand(spec)
+    assert len(runs) == 20
+    seeds = {r.scenario_doc["traffic"]["seed"] for r in runs}
+    assert len(seeds) == 20 and seeds == {r.seed for r in runs}
+    hours = sum(r.scenario().duration_s for r in runs) / 3600.0
+    assert hours == pytest.approx(10.0)
+
+
+def test_a_short_traffic_run_through_the_worker_has_the_traffic_columns() -> None:
+    spec = load_campaign("traffic_highway")
+    run = expand(spec)[0]
+    short = with_overrides(
+        run.scenario_doc,
+        {"duration_s": 40.0, "traffic.emergency_every_s": 12.0, "traffic.vehicles": 20},
+    )
+    run = dataclasses.replace(run, scenario_doc=short)
+    out = execute_run(run, "aebd", spec.criteria, 600.0, "none")
+    row = out.row
+    assert row["status"] == "ok", row.get("traceback")
+    assert row["traffic_distance_km"] > 0.5
+    assert row["emergencies"] >= 1  # at 12 s at the latest: before 40 s - 15 s
+    for kind in ("fcw", "partial", "full"):
+        assert row[f"n_{kind}_unprompted"] <= row[f"n_{kind}"]
+        assert row[f"{kind}_per_1000km"] == pytest.approx(
+            1000.0 * row[f"n_{kind}"] / row["traffic_distance_km"], abs=1e-3
+        )
+    acts = json.loads(row["activations_json"])
+    assert len(acts) == row["n_fcw"] + row["n_partial"] + row["n_full"]
+    assert "c_no_full_unprompted" in row
