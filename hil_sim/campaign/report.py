@@ -1,7 +1,8 @@
 """``hil_sim campaign report``: one self-contained HTML page (figures inlined as PNG).
 
 Sections: the summary (runs, errors, controller, versions), the standard grid's tables next
-to each rule with pass/fail colouring and the score, what the simulation cannot cover, the
+to each rule with pass/fail colouring and the score, SUMO traffic's rates per 1,000 km and
+map (:mod:`hil_sim.campaign.traffic_section`), what the simulation cannot cover, the
 parameter sets side by side (safety against comfort), heat maps, distributions of peak jerk
 and deceleration, the worst runs with their Fig. 11/12-style figures (stored for failed
 runs; otherwise run again in process from the row, which holds everything the run needs),
@@ -24,6 +25,7 @@ from typing import Any
 from hil_sim.campaign import figures
 from hil_sim.campaign.standards import STANDARDS
 from hil_sim.campaign.store import read_rows_table
+from hil_sim.campaign.traffic_section import traffic_section
 
 _CSS = """
 body{font-family:system-ui,sans-serif;margin:1.5em auto;max-width:1200px;color:#222}
@@ -293,10 +295,13 @@ def _worst(rows: list[dict[str, Any]], n: int) -> list[dict[str, Any]]:
 
 
 def _rerun_figure(row: dict[str, Any]) -> bytes | None:
-    """The run again, in process, from what its row holds (same bytes: deterministic)."""
+    """The run again, in process, from what its row holds (same bytes: deterministic); not
+    for a traffic run (hours of it: its section has the map instead)."""
     from hil_sim.campaign.runs import RunSpec
     from hil_sim.campaign.worker import _figure, run_in_process
 
+    if '"traffic"' in str(row.get("scenario_json")):
+        return None
     run = RunSpec(
         index=int(row["index"]),
         run_id=str(row["run_id"]),
@@ -379,6 +384,7 @@ def render(results: Path, worst: int = 4) -> str:
         f", sources {_e(first.get('source_hash', '-'))}; campaign seed {_e(meta.get('seed', '-'))}."
         "</p>",
         _standard_section(meta, rows),
+        traffic_section(rows, _img),
         _tradeoff_section(rows),
         _heatmap_section(rows, campaign_text),
         "<h2>Distributions</h2>" + _img(hist, "distributions"),
