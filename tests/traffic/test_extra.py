@@ -48,3 +48,26 @@ def test_without_the_extra_one_line_names_what_is_missing(missing: list[str]) ->
     assert res.stdout.splitlines() == [
         f"SUMO traffic needs the traffic extra (no {dists}): pip install 'aebd[traffic]'"
     ]
+
+
+_LOAD = """
+import sys
+for _m in ("sumo", "libsumo"):
+    sys.modules[_m] = None
+from hil_sim.scenario import ScenarioError, load_scenario
+try:
+    load_scenario("traffic/cut_out")
+except ScenarioError as e:
+    print(e)
+"""
+
+
+def test_a_traffic_scenario_without_the_extra_is_refused_in_one_line() -> None:
+    res = subprocess.run(
+        [sys.executable, "-c", _LOAD], capture_output=True, text=True, timeout=60, check=False
+    )
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.splitlines() == [
+        "traffic/cut_out.toml: traffic: SUMO traffic needs the traffic extra (no eclipse-sumo, libsumo): "
+        "pip install 'aebd[traffic]'"
+    ]
