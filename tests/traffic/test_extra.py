@@ -68,6 +68,6 @@ def test_a_traffic_scenario_without_the_extra_is_refused_in_one_line() -> None:
     )
     assert res.returncode == 0, res.stderr
     assert res.stdout.splitlines() == [
-        "traffic/cut_out.toml: traffic: SUMO traffic needs the traffic extra (no eclipse-sumo, libsumo): "
-        "pip install 'aebd[traffic]'"
+        "traffic/cut_out.toml: traffic: SUMO traffic needs the traffic extra "
+        "(no eclipse-sumo, libsumo): pip install 'aebd[traffic]'"
     ]
