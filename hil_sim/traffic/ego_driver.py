@@ -8,7 +8,7 @@
 - **AEB.** While aebd requests braking, and ``RESUME_S`` after, the driver is off both
   pedals (the cruise driver's lift-off); then follows again.
 - **Distracted** (an injected emergency): no reaction to the lead from the event until aebd
-  has braked; the pedal is held where it was.
+  has braked (``DISTRACTED_S`` at most); the pedal is held where it was.
 - ``ego_driver = "cruise"``: the scenario's own cruise driver (:mod:`hil_sim.models.driver`).
 """
 
@@ -33,6 +33,7 @@ IDM_JAM_GAP_M = 2.5
 COAST_MPS2 = -0.8
 DRIVER_MAX_DECEL_MPS2 = 4.0
 RESUME_S = 2.0
+DISTRACTED_S = 10.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -61,11 +62,11 @@ class FollowingDriver:
         self.params = params
         self.vehicle = vehicle
         self.last_request_s = -math.inf
-        self.distracted = False
-        self._held_torque_nm = 0.0
+        self.distracted_until_s = -math.inf
 
-    def distract(self) -> None:
-        self.distracted = True
+    def distract(self, t_s: float) -> None:
+        """From ``t_s`` until aebd brakes, ``DISTRACTED_S`` at most."""
+        self.distracted_until_s = t_s + DISTRACTED_S
 
     def step(self, state: DriverState, inputs: DriverInputs, lead: LeadSeen) -> DriverState:
         veh = self.vehicle
@@ -74,10 +75,10 @@ class FollowingDriver:
         limit = torque_limit_nm(v, self.params, veh)
         if inputs.brake_request_active:
             self.last_request_s = t
-            self.distracted = False
+            self.distracted_until_s = -math.inf
         if t - self.last_request_s < RESUME_S:
             return self._state(state, 0.0, limit, 0.0)
-        if self.distracted:
+        if t < self.distracted_until_s:
             return self._state(state, min(state.drive_torque_nm, limit), limit, 0.0)
         a = idm_accel_mps2(v, self.params.set_speed_mps, lead)
         gain = veh.mass_kg * veh.rolling_radius_m

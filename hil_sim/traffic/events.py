@@ -16,12 +16,15 @@ Each event that distracts the ego's driver is an *injected emergency*; :attr:`fi
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from hil_sim.traffic.spec import TrafficEvent
 from hil_sim.traffic.world import EGO, World
 
 CUT_IN_HOLD_S = 4.0
+#: an event on the lead waits this long at most for the lead to come within ``within_m``
+LATE_S = 60.0
 
 
 @dataclass(slots=True)
@@ -52,18 +55,31 @@ class Events:
             if w.exists(changing):
                 w.change_lane(changing, lane)
         self._lane_change_next.clear()
+        waiting: list[TrafficEvent] = []
         while self.pending and self.pending[0].time_s <= t_s + 1e-9:
             ev = self.pending.pop(0)
+            if not self._lead_close(ev):
+                if t_s - ev.time_s < LATE_S:
+                    waiting.append(ev)
+                continue
             vid = self._fire(ev, t_s)
             if vid is not None:
                 self.fired.append((ev, t_s, vid))
                 distract = distract or ev.distract
+        self.pending[:0] = waiting
         self._step_braking(t_s)
         for when, released in [r for r in self._release_at if r[0] <= t_s]:
             self._release_at.remove((when, released))
             if w.exists(released):
                 w.hold_speed(released, None)
         return distract
+
+    def _lead_close(self, ev: TrafficEvent) -> bool:
+        """An event on the lead with ``within_m``: is the lead that close now?"""
+        if ev.kind not in ("brake", "cut_out") or ev.vehicle != "lead" or ev.within_m == math.inf:
+            return True
+        lead = self.world.leader
+        return lead is not None and lead.gap_m <= ev.within_m
 
     def _target(self, name: str) -> str | None:
         if name == "lead":

@@ -44,6 +44,8 @@ PARKED_HALF_WIDTH_M = 0.9
 POST_OFFSET_M = 1.2
 #: no injected emergency in the last seconds of a run (its outcome would be cut off)
 EMERGENCY_MARGIN_S = 15.0
+#: an injected lead braking waits for a lead this close (else it would threaten nothing)
+EMERGENCY_LEAD_WITHIN_M = 60.0
 
 
 class TrafficWorld:
@@ -151,7 +153,7 @@ class TrafficWorld:
             return
         w = self.world
         if self.events.update(w.t_s):
-            self.driver.distract()
+            self.driver.distract(w.t_s)
         w.step(sim.ego.position_m + self.offset_m)
         self._set_lead(sim)
         yaw = w.ego_curvature_1pm * sim.ego.speed_mps

@@ -9,6 +9,7 @@ relative to the ego's (``lane_offset``: +1 the next lane to the left).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -54,7 +55,8 @@ class TrafficEvent:
     appears in the next lane
     (``lane_offset``) ``gap_m`` ahead at the ego's speed plus ``rel_speed_mps`` and changes
     into the ego's lane (SUMO's lane change: 2 s); ``cut_out``: the lead changes to the next lane,
-    revealing what is ahead of it; ``lane_change``: ``vehicle`` to the lane ``lane_offset``
+    revealing what is ahead of it (both on the lead: once it is within ``within_m``, up to
+    ``LATE_S`` late, else not at all); ``lane_change``: ``vehicle`` to the lane ``lane_offset``
     from the ego's. ``distract``: the ego's driver does not react from the event on (AEB's
     case: an injected emergency)."""
 
@@ -68,6 +70,7 @@ class TrafficEvent:
     lane_offset: int = 1
     hold_s: float = 3.0
     distract: bool = True
+    within_m: float = math.inf  # brake, cut_out of the lead: only once it is this close
 
 
 @dataclass(frozen=True, slots=True)
@@ -142,7 +145,15 @@ def _placed(q: str, v: dict[str, Any]) -> PlacedVehicle:
 
 def _event(q: str, e: dict[str, Any]) -> TrafficEvent:
     keys = {"kind", "time_s", "vehicle", "decel_mps2", "until_speed_kph", "until_speed_mps"}
-    keys |= {"gap_m", "rel_speed_kph", "rel_speed_mps", "lane_offset", "hold_s", "distract"}
+    keys |= {
+        "gap_m",
+        "rel_speed_kph",
+        "rel_speed_mps",
+        "lane_offset",
+        "hold_s",
+        "distract",
+        "within_m",
+    }
     check_keys(e, q, keys)
     kind = read_str(e, "kind", q)
     if kind not in EVENT_KINDS:
@@ -163,6 +174,7 @@ def _event(q: str, e: dict[str, Any]) -> TrafficEvent:
         _int(e, "lane_offset", q, 1, -4, 4),
         read_num(e, "hold_s", q, 3.0, lo=0.0, hi=3600.0),
         _bool(e, "distract", q, True),
+        read_num(e, "within_m", q, math.inf, lo=1.0),
     )
 
 
