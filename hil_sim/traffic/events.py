@@ -39,7 +39,6 @@ class _Braking:
 class Events:
     world: World
     pending: list[TrafficEvent]
-    on_distract: list[object] = field(default_factory=list)
     fired: list[tuple[TrafficEvent, float, str]] = field(default_factory=list)
     _braking: list[_Braking] = field(default_factory=list)
     _lane_change_next: list[tuple[str, int]] = field(default_factory=list)
