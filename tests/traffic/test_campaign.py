@@ -16,7 +16,7 @@ from hil_sim.campaign.spec import load_campaign
 from hil_sim.campaign.worker import execute_run
 from tests.traffic.sumo_required import needs_sumo
 
-pytestmark = needs_sumo
+pytestmark = [needs_sumo, pytest.mark.slow]  # closed loop with aebd in process
 
 
 def test_the_shipped_campaign_is_twenty_seeds_of_half_an_hour() -> None:

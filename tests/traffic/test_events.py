@@ -17,7 +17,7 @@ from tests.closed_loop.harness import describe, run_in_process
 from tests.traffic.harness import TOYOTA, run_on, scenario_of, traffic_doc
 from tests.traffic.sumo_required import needs_sumo
 
-pytestmark = needs_sumo
+pytestmark = [needs_sumo, pytest.mark.slow]  # closed loop with aebd in process
 
 BRAKING = {"PARTIAL_RECOVERY", "PARTIAL_RELEASE", "FULL"}
 

@@ -22,7 +22,7 @@ from tests.closed_loop.harness import describe
 from tests.traffic.harness import PROFILES, TOYOTA, run_on, scenario_of, traffic_doc
 from tests.traffic.sumo_required import needs_sumo
 
-pytestmark = needs_sumo
+pytestmark = [needs_sumo, pytest.mark.slow]  # closed loop with aebd in process
 
 BRAKING = {AebState.PARTIAL_RECOVERY.name, AebState.PARTIAL_RELEASE.name, AebState.FULL.name}
 #: the parked car's centre from the ego lane's centre: half a lane, 1 m, half a car
