@@ -9,7 +9,7 @@ Sections (``etc/aebd.toml`` lists every key with its default and meaning):
 * ``[lead_consistency]`` the fields of
   :class:`aebd.core.lead_consistency.LeadConsistencyParams` (FULL only on a confirmed lead);
 * ``[runtime]`` status_period_cycles, spin_margin_us, realtime_priority, mlock, gc_freeze,
-  log_level, drain_max_frames, drain_max_us;
+  log_level, drain_max_frames, drain_max_us, trigger;
 * ``[vehicle]``, ``[tyre]``, ``[algorithm]``, ``[estimator]``: the fields of
   :mod:`aebd.core.params`'s dataclasses, by name (built from :func:`dataclasses.fields`, so
   a new core field needs no change here).
@@ -27,6 +27,7 @@ from dataclasses import MISSING, dataclass, field, fields
 from pathlib import Path
 from typing import Any, Literal, TypeVar
 
+from aebd.config_profiles import DEFAULT_PROFILE, PROFILES, with_profile
 from aebd.core.lead_consistency import LeadConsistencyParams
 from aebd.core.params import AlgorithmParams, ControllerParams, LeadEstimatorParams
 from aebd.core.plausibility import PlausibilityParams
@@ -34,6 +35,10 @@ from aebd.physics.params import ParameterError, TyreParams, VehicleParams
 
 Clock = Literal["monotonic", "bus"]
 LogLevel = Literal["debug", "info", "warning", "error"]
+#: ``[runtime] trigger``: "tick", a cycle on each 2 ms deadline; "radar", a cycle as soon as
+#: a radar sample is complete, and on the deadline when 2 ms passed without one
+#: (:mod:`aebd.runtime.trigger`)
+Trigger = Literal["tick", "radar"]
 
 #: ICD: AEB_STATUS every 20 ms or faster.
 MAX_STATUS_PERIOD_S = 0.020
@@ -76,6 +81,7 @@ class RuntimeConfig:
     log_level: LogLevel = "info"
     drain_max_frames: int = 64  # frames taken off the bus per monotonic cycle at most
     drain_max_us: int = 1000  # microseconds of draining per monotonic cycle at most
+    trigger: Trigger = "tick"  # monotonic clock: "tick" (every deadline) or "radar" (+ events)
 
 
 @dataclass(frozen=True, slots=True)
@@ -89,6 +95,9 @@ class AebdConfig:
     lead_consistency: LeadConsistencyParams = field(default_factory=LeadConsistencyParams)
     controller: ControllerParams = field(default_factory=ControllerParams)
     source: str = "<defaults>"
+    #: ``[algorithm] profile``: the named configuration the file starts from
+    #: (:mod:`aebd.config_profiles`; ``"default"``: the built-in defaults)
+    profile: str = DEFAULT_PROFILE
     #: the ``[estimator]`` keys the configuration gave (a car profile's input stage fills
     #: in its own defaults for the others: aebd.runtime.vehicle_inputs)
     estimator_keys: frozenset[str] = frozenset()
@@ -205,6 +214,8 @@ def _check_runtime(rt: RuntimeConfig, control_period_s: float, errors: list[str]
         errors.append(f"runtime.drain_max_frames = {rt.drain_max_frames}: must be in [1, 4096]")
     if not 1 <= rt.drain_max_us <= 1_000_000:
         errors.append(f"runtime.drain_max_us = {rt.drain_max_us}: must be in [1, 1000000]")
+    if rt.trigger not in ("tick", "radar"):
+        errors.append(f"runtime.trigger = {rt.trigger!r}: must be 'tick' or 'radar'")
     if rt.log_level not in ("debug", "info", "warning", "error"):
         errors.append(
             f"runtime.log_level = {rt.log_level!r}: must be debug, info, warning or error"
@@ -212,8 +223,13 @@ def _check_runtime(rt: RuntimeConfig, control_period_s: float, errors: list[str]
 
 
 def parse_config(doc: Mapping[str, object], source: str = "<string>") -> AebdConfig:
-    """Validate a parsed TOML document; raise :class:`ConfigError` listing every problem."""
+    """Validate a parsed TOML document; raise :class:`ConfigError` listing every problem.
+
+    ``[algorithm] profile`` names the configuration the other keys start from
+    (:mod:`aebd.config_profiles`): its keys fill in what the document does not set.
+    """
     errors: list[str] = []
+    profile, doc = _resolve_profile(doc, errors)
     sections = (
         "bus",
         "inputs",
@@ -263,8 +279,31 @@ def parse_config(doc: Mapping[str, object], source: str = "<string>") -> AebdCon
             vehicle=vehicle, tyre=tyre, algorithm=algorithm, estimator=estimator
         ),
         source=source,
+        profile=profile,
         estimator_keys=frozenset(est_doc) if isinstance(est_doc, Mapping) else frozenset(),
     )
+
+
+def _resolve_profile(
+    doc: Mapping[str, object], errors: list[str]
+) -> tuple[str, Mapping[str, object]]:
+    """(profile name, the document without ``algorithm.profile``, the profile filled in)."""
+    alg = doc.get("algorithm")
+    if not isinstance(alg, Mapping) or "profile" not in alg:
+        return DEFAULT_PROFILE, doc
+    name = alg["profile"]
+    rest = {k: v for k, v in alg.items() if k != "profile"}
+    doc = {**doc, "algorithm": rest}
+    if not isinstance(name, str) or name not in PROFILES:
+        known = ", ".join(PROFILES)
+        errors.append(f"algorithm.profile = {_fmt(name)}: unknown profile (known: {known})")
+        return DEFAULT_PROFILE, doc
+    return name, with_profile(doc, name)
+
+
+def profile_config(name: str) -> AebdConfig:
+    """The built-in configuration of a named profile (``[algorithm] profile = name`` alone)."""
+    return parse_config({"algorithm": {"profile": name}}, source=f"<profile {name}>")
 
 
 def load_config(path: Path) -> AebdConfig:

@@ -48,15 +48,19 @@ def run_scenario(
     controller_alive: Callable[[], bool] | None = None,
     vehicle: VehicleProfile | None = None,
     codec: ProfileCodec | None = None,
+    on_start: Callable[[Simulation], None] | None = None,
 ) -> RunResult:
     """One run; with ``vehicle`` (a car profile, ``bus`` the :class:`Channels` of its
-    roles) the car's own frames on its channels and the plant on the car's parameters."""
+    roles) the car's own frames on its channels and the plant on the car's parameters.
+    ``on_start(sim)``: the simulation, before the first tick (a live truth feed)."""
     car: CarLink | None = None
     sc = vehicle_scenario(scenario, vehicle) if vehicle is not None else scenario
     sim = new_simulation(sc, db)
     try:
         if vehicle is not None:
             car = CarLink(sim, vehicle, codec if codec is not None else ProfileCodec(vehicle))
+        if on_start is not None:
+            on_start(sim)
         log, late = _run(
             sim,
             bus,

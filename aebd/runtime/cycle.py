@@ -51,6 +51,9 @@ class InputStageLike(Protocol):
     @property
     def frames_accepted(self) -> int: ...
 
+    @property
+    def radar_samples(self) -> int: ...
+
     def on_frame(self, frame: Frame, now_s: float, role: str) -> object: ...
 
     def inputs(self, now_s: float) -> Inputs: ...
@@ -128,6 +131,8 @@ class ControlCycle:
         self._overruns = 0
         self._events: deque[CycleEvent] = deque(maxlen=MAX_PENDING_EVENTS)
         self._cycles = self._frames_in = self._tx = self._core_errors = 0
+        #: called as ``observer(now_s, cycle)`` after every cycle (telemetry; None: nothing)
+        self.observer: Callable[[float, ControlCycle], None] | None = None
 
     @property
     def config(self) -> AebdConfig:
@@ -163,6 +168,12 @@ class ControlCycle:
     def inputs(self) -> InputStageLike:
         """The input stage (statistics and tests; the cycle owns it)."""
         return self._in
+
+    @property
+    def radar_samples(self) -> int:
+        """Radar samples the input stage has completed so far (a RADAR_LEAD, a track scan,
+        an SCC11): the event-triggered loop runs a cycle when this moves."""
+        return self._in.radar_samples
 
     @property
     def has_events(self) -> bool:
@@ -210,6 +221,8 @@ class ControlCycle:
             if status is not None:
                 frames.append(status)
         self._tx += len(frames)
+        if self.observer is not None:
+            self.observer(now_s, self)
         return frames
 
     def _note_changes(self, now_s: float, out: Outputs, flags: int) -> None:

@@ -28,11 +28,11 @@ from aebd.runtime.bus_clock import BusClockServer
 from aebd.runtime.cycle import ControlCycle
 from aebd.runtime.echo import EchoFilter, bus_echoes
 from aebd.runtime.logsetup import set_level
-from aebd.runtime.monotonic import MonotonicLoop
 from aebd.runtime.recording import FrameRecorder
-from aebd.runtime.rt_setup import collect_outside_loop, setup_realtime
+from aebd.runtime.rt_setup import collect_outside_loop, page_faults, setup_realtime
 from aebd.runtime.sd_notify import SdNotify, WatchdogPolicy, watchdog_interval_ns
 from aebd.runtime.stop import StopFlag
+from aebd.runtime.trigger import monotonic_loop
 from aebd.runtime.vehicle_outputs import OutputChannelError
 from aebd.runtime.vehicle_setup import is_icd, open_vehicle_buses, vehicle_stages
 from aebd.vehicles import ProfileError, VehicleProfile, load_profile
@@ -65,6 +65,9 @@ class RunOptions:
     vehicle: str | None = None
     #: ``ROLE=CHANNEL`` for a profile's channel roles
     channel_map: tuple[str, ...] = ()
+    #: ``[HOST:]PORT`` of the live telemetry server, an MCAP file to record (aebd.telemetry)
+    telemetry: str | None = None
+    record_mcap: Path | None = None
 
 
 def load_effective_config(opts: RunOptions) -> AebdConfig:
@@ -158,6 +161,11 @@ def run_daemon(opts: RunOptions, stop: StopFlag | None = None) -> int:
         except ConfigError as err:
             log.error("%s", err.errors[0])
             return EXIT_USAGE
+    telemetry = _open_telemetry(opts)
+    if telemetry is False:
+        if recorder is not None:
+            recorder.close()
+        return EXIT_USAGE
     try:
         if car is None:
             stages = None
@@ -181,9 +189,14 @@ def run_daemon(opts: RunOptions, stop: StopFlag | None = None) -> int:
         log.error("%s", err)
         if recorder is not None:
             recorder.close()
+        if telemetry is not None:
+            telemetry.close()
         return EXIT_BUS if isinstance(err, BusOpenError) else EXIT_USAGE
     stop = stop or StopFlag()
     cycle = ControlCycle(config, db, stages=stages)
+    if telemetry is not None:
+        recorder = telemetry.attach(cycle, recorder)
+        log.info("%s", telemetry.describe())
     reloader = _Reloader(opts, cycle)
     _install_signals(stop, reloader.request)
     echo = EchoFilter(bus_echoes(bus_cfg.interface, dict(bus_cfg.bus_args)))
@@ -194,9 +207,10 @@ def run_daemon(opts: RunOptions, stop: StopFlag | None = None) -> int:
     for warning in setup_realtime(rt.realtime_priority, rt.mlock, rt.gc_freeze):
         log.warning("%s", warning)
     log.info(
-        "aebd started: %s, clock %s, dbc %s%s",
+        "aebd started: %s, clock %s%s, dbc %s%s",
         where,
         bus_cfg.clock,
+        f" (trigger {rt.trigger})" if bus_cfg.clock == "monotonic" else "",
         db.path,
         f", recording to {opts.log_path}" if opts.log_path else "",
     )
@@ -207,6 +221,7 @@ def run_daemon(opts: RunOptions, stop: StopFlag | None = None) -> int:
             f" to {opts.log_path}" if opts.log_path else " (no --log given)",
         )
     notifier.ready(f"running on {where} ({bus_cfg.clock} clock)")
+    faults_at_start = page_faults()
     try:
         if bus_cfg.clock == "bus":
             _serve_bus_clock(cycle, bus, echo, recorder, stop, reloader, watchdog, transmit)
@@ -217,6 +232,8 @@ def run_daemon(opts: RunOptions, stop: StopFlag | None = None) -> int:
     finally:
         notifier.stopping("shutting down")
         counters = cycle.counters()
+        if telemetry is not None:
+            telemetry.close()  # the tap is the recorder's second half: close it first
         if recorder is not None:
             recorder.close()
             if getattr(recorder, "dropped", 0):
@@ -226,12 +243,29 @@ def run_daemon(opts: RunOptions, stop: StopFlag | None = None) -> int:
         bus.shutdown()
         notifier.close()
     log.info(
-        "aebd stopped: %d cycles, %d overruns, %d frames in, last command zero",
+        "aebd stopped: %d cycles, %d overruns, %d frames in, %d page faults while running, "
+        "last command zero",
         counters.cycles,
         counters.overruns,
         counters.frames_in,
+        page_faults() - faults_at_start,
     )
     return EXIT_OK
+
+
+def _open_telemetry(opts: RunOptions) -> Any:
+    """``--telemetry`` / ``--record-mcap``: None (neither), False (an error, logged in
+    one line), else the :class:`aebd.telemetry.live.Telemetry` (the `view` extra)."""
+    if opts.telemetry is None and opts.record_mcap is None:
+        return None
+    from aebd.telemetry.live import Telemetry
+    from aebd.telemetry.sinks import TelemetryError
+
+    try:
+        return Telemetry(opts.telemetry, opts.record_mcap)
+    except TelemetryError as err:
+        log.error("%s", err)
+        return False
 
 
 def _vehicle(opts: RunOptions, channel: str) -> tuple[VehicleProfile | None, dict[str, str]]:
@@ -306,7 +340,7 @@ def _serve_monotonic(
                 last_status[0] = text
                 notifier.status(text)
 
-    loop = MonotonicLoop(
+    loop = monotonic_loop(
         cycle, bus, echo=echo, recorder=recorder, on_cycle=on_cycle, transmit=transmit
     )
     try:
