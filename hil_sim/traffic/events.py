@@ -24,7 +24,7 @@ from hil_sim.traffic.world import EGO, World
 
 CUT_IN_HOLD_S = 4.0
 #: an event on the lead waits this long at most for the lead to come within ``within_m``
-LATE_S = 60.0
+LATE_S = 120.0
 
 
 @dataclass(slots=True)

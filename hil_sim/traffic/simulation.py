@@ -45,7 +45,7 @@ POST_OFFSET_M = 1.2
 #: no injected emergency in the last seconds of a run (its outcome would be cut off)
 EMERGENCY_MARGIN_S = 15.0
 #: an injected lead braking waits for a lead this close (else it would threaten nothing)
-EMERGENCY_LEAD_WITHIN_M = 60.0
+EMERGENCY_LEAD_WITHIN_M = 80.0
 
 
 class TrafficWorld:
@@ -82,6 +82,7 @@ class TrafficWorld:
         self.truth = TruthLog()
         self._wheelbase_m = sim.scenario.plant.vehicle.wheelbase_m
         self._set_lead(sim)
+        self._t_s = 0.0
         self.closed = False
 
     # -- the road beside the ego ------------------------------------------------------------
@@ -152,8 +153,10 @@ class TrafficWorld:
             sim.lead = LeadState(ld.position_m + 0.5 * (ld.speed_mps + v) * dt, v, ld.accel_mps2)
             return
         w = self.world
-        if self.events.update(w.t_s):
-            self.driver.distract(w.t_s)
+        # the run's time (SUMO's clock also counts the warm-up)
+        if self.events.update(sim.t_s):
+            self.driver.distract(sim.t_s)
+        self._t_s = sim.t_s
         w.step(sim.ego.position_m + self.offset_m)
         self._set_lead(sim)
         yaw = w.ego_curvature_1pm * sim.ego.speed_mps
@@ -183,7 +186,7 @@ class TrafficWorld:
     def close(self) -> None:
         if not self.closed:
             self.closed = True
-            self.truth.finish(self.world.t_s)
+            self.truth.finish(self._t_s)
             self.world.close()
 
 
@@ -238,7 +241,11 @@ def merged_events(spec: TrafficSpec, duration_s: float, lanes: int) -> list[Traf
                 )
             else:
                 ev = TrafficEvent(
-                    "brake", round(t, 2), decel_mps2=rng.uniform(6.0, 9.0), hold_s=4.0
+                    "brake",
+                    round(t, 2),
+                    decel_mps2=rng.uniform(6.0, 9.0),
+                    hold_s=4.0,
+                    within_m=EMERGENCY_LEAD_WITHIN_M,
                 )
             out.append(ev)
             t += every * rng.uniform(0.75, 1.25)

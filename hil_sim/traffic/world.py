@@ -231,7 +231,8 @@ class World:
             self._heading_rad = heading
         self.ego_pose = Pose(x, y, self._heading_rad)
         lead = ls.vehicle.getLeader(EGO, LEADER_RANGE_M)
-        if lead is None or not lead[0]:
+        # (SUMO may return a leader beyond the distance asked for)
+        if lead is None or not lead[0] or lead[1] > LEADER_RANGE_M:
             self.leader = None
             return
         vid, gap = lead

@@ -34,18 +34,26 @@ def test_a_short_traffic_run_through_the_worker_has_the_traffic_columns() -> Non
     run = expand(spec)[0]
     short = with_overrides(
         run.scenario_doc,
-        {"duration_s": 40.0, "traffic.emergency_every_s": 12.0, "traffic.vehicles": 20},
+        {
+            "duration_s": 40.0,
+            "traffic.emergency_every_s": 0.0,
+            "traffic.vehicles": 20,
+            "traffic.events": [
+                {"kind": "cut_in", "time_s": 10.0, "gap_m": 20.0, "rel_speed_kph": -30.0}
+            ],
+        },
     )
     run = dataclasses.replace(run, scenario_doc=short)
     out = execute_run(run, "aebd", spec.criteria, 600.0, "none")
     row = out.row
     assert row["status"] == "ok", row.get("traceback")
     assert row["traffic_distance_km"] > 0.5
-    assert row["emergencies"] >= 1  # at 12 s at the latest: before 40 s - 15 s
+    assert row["emergencies"] == 1 and row["emergencies_avoided"] == 1
+    assert row["emergencies_braked"] == 1  # the cut-in 20 m ahead at 30 km/h less
     for kind in ("fcw", "partial", "full"):
         assert row[f"n_{kind}_unprompted"] <= row[f"n_{kind}"]
         assert row[f"{kind}_per_1000km"] == pytest.approx(
-            1000.0 * row[f"n_{kind}"] / row["traffic_distance_km"], abs=1e-3
+            1000.0 * row[f"n_{kind}"] / row["traffic_distance_km"], rel=1e-3
         )
     acts = json.loads(row["activations_json"])
     assert len(acts) == row["n_fcw"] + row["n_partial"] + row["n_full"]

@@ -5,6 +5,7 @@ plant and its driver alone)."""
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any
 
@@ -113,3 +114,24 @@ def test_math_of_the_truth_ttc() -> None:
     assert ttc_constant_accel_s(30.0, 0.0, 0.0) == math.inf
     # lead braking at 6 m/s^2 from equal speed: 30 = 3 t^2 -> t = sqrt(10)
     assert ttc_constant_accel_s(30.0, 0.0, 6.0) == pytest.approx(math.sqrt(10.0))
+
+
+def test_injected_emergencies_are_seeded_spaced_and_in_their_ranges() -> None:
+    from hil_sim.traffic.simulation import EMERGENCY_MARGIN_S, merged_events
+
+    spec = scenario_of(_doc(emergency_every_s=300.0, seed=3)).traffic
+    assert spec is not None
+    events = merged_events(spec, 1800.0, 3)
+    assert events == merged_events(spec, 1800.0, 3)  # seeded
+    times = [e.time_s for e in events]
+    assert times == sorted(times) and times[-1] < 1800.0 - EMERGENCY_MARGIN_S
+    assert all(225.0 - 1e-6 <= b - a <= 375.0 + 1e-6 for a, b in itertools.pairwise(times))
+    assert 4 <= len(events) <= 8 and all(e.distract for e in events)
+    for e in events:
+        if e.kind == "brake":
+            assert 6.0 <= e.decel_mps2 <= 9.0 and e.vehicle == "lead" and e.within_m == 80.0
+        else:
+            assert e.kind == "cut_in" and 15.0 <= e.gap_m <= 30.0
+            assert -40.0 / 3.6 <= e.rel_speed_mps <= -20.0 / 3.6
+    other = scenario_of(_doc(emergency_every_s=300.0, seed=4)).traffic
+    assert other is not None and merged_events(other, 1800.0, 3) != events
