@@ -54,13 +54,69 @@ def run_scenario(
     roles) the car's own frames on its channels and the plant on the car's parameters.
     ``on_start(sim)``: the simulation, before the first tick (a live truth feed)."""
     car: CarLink | None = None
-    if vehicle is not None:
-        sim = Simulation(vehicle_scenario(scenario, vehicle), db)
-        car = CarLink(sim, vehicle, codec if codec is not None else ProfileCodec(vehicle))
-    else:
-        sim = Simulation(scenario, db)
-    if on_start is not None:
-        on_start(sim)
+    sc = vehicle_scenario(scenario, vehicle) if vehicle is not None else scenario
+    sim = new_simulation(sc, db)
+    try:
+        if vehicle is not None:
+            car = CarLink(sim, vehicle, codec if codec is not None else ProfileCodec(vehicle))
+        if on_start is not None:
+            on_start(sim)
+        log, late = _run(
+            sim,
+            bus,
+            mode,
+            bus_name,
+            after_clock,
+            recorder,
+            options,
+            progress,
+            controller_alive,
+            car,
+        )
+    finally:
+        if sim.world is not None:
+            sim.world.close()
+    report = _report(sim, log)
+    if mode == "realtime":
+        report["late_ticks"] = late
+    if car is not None:
+        report["vehicle"] = car.profile.name
+        report["radar_scans"] = car.frames.scans
+    return RunResult(sim, log, report)
+
+
+def _report(sim: Simulation, log: RunLog) -> dict[str, Any]:
+    if sim.world is None:
+        return build_report(sim, log)
+    from hil_sim.traffic.metrics import long_run_report
+    from hil_sim.traffic.simulation import traffic_report
+
+    report = build_report(sim, log) if sim.trace_every == 1 else long_run_report(sim, log)
+    report.update(traffic_report(sim, log) or {})
+    return report
+
+
+def new_simulation(scenario: Scenario, db: AebDatabase | None = None) -> Simulation:
+    """The scenario's simulation: SUMO traffic's when it has a ``[traffic]`` table."""
+    if scenario.traffic is None:
+        return Simulation(scenario, db)
+    from hil_sim.traffic.simulation import traffic_simulation  # the traffic extra
+
+    return traffic_simulation(scenario, db)
+
+
+def _run(
+    sim: Simulation,
+    bus: can.BusABC | Channels,
+    mode: Mode,
+    bus_name: str,
+    after_clock: Callable[[], object] | None,
+    recorder: Recorder | None,
+    options: LockstepOptions,
+    progress: Callable[[int], None] | None,
+    controller_alive: Callable[[], bool] | None,
+    car: CarLink | None,
+) -> tuple[RunLog, int]:
     late = 0
     if mode == "lockstep":
         log = run_lockstep(
@@ -84,13 +140,7 @@ def run_scenario(
             progress=progress,
             car=car,
         )
-    report = build_report(sim, log)
-    if mode == "realtime":
-        report["late_ticks"] = late
-    if car is not None:
-        report["vehicle"] = car.profile.name
-        report["radar_scans"] = car.frames.scans
-    return RunResult(sim, log, report)
+    return log, late
 
 
 def write_report(report: dict[str, Any], path: Path) -> None:
