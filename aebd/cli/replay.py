@@ -55,7 +55,7 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
 
 def _arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "file", type=Path, help="log to replay (.log candump -L, .log.gz, .asc, .blf)"
+        "file", type=Path, help="log to replay (.log candump -L, .log.gz, .asc, .blf, .mf4)"
     )
     parser.add_argument(
         "--out",

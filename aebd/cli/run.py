@@ -36,7 +36,7 @@ def add_subparser(subparsers: Any) -> None:
         "--log",
         type=Path,
         metavar="FILE",
-        help="record every received and sent frame (.log candump, .asc, .blf)",
+        help="record every received and sent frame (.log candump, .asc, .blf, .mf4 ASAM MDF4)",
     )
     p.add_argument(
         "--vehicle",

@@ -15,22 +15,24 @@ milliseconds), within :data:`CHANNEL_SKEW_S`.
 
 from __future__ import annotations
 
+import gc
 import gzip
 import math
+import sys
 from collections import Counter, deque
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Final, TextIO
+from typing import Any, Final, TextIO
 
 import can
 
 from aebd.logs.errors import LogError
-from aebd.logs.writer import log_format
+from aebd.logs.writer import log_format, mf4_missing
 from aebd.physics.numeric import finite
 
 #: Suffixes :func:`open_log` reads (``.gz`` looked through for the text formats).
-READ_SUFFIXES: Final[tuple[str, ...]] = (".log", ".asc", ".blf")
+READ_SUFFIXES: Final[tuple[str, ...]] = (".log", ".asc", ".blf", ".mf4")
 
 MAX_LINE_CHARS: Final = 4096
 #: The text is read in blocks of this many characters, split into lines.
@@ -368,10 +370,16 @@ class LogReader:
                 self.lines = number
 
     def _python_can(self) -> Iterator[LogFrame]:
-        try:
-            reader = can.LogReader(self.path)
-        except Exception as exc:  # python-can's readers raise anything on a bad header
-            raise LogError(f"{self.path}: cannot read: {type(exc).__name__}: {exc}") from None
+        if self.format == ".mf4":
+            reader, problem = _open_mf4(self.path)
+            if reader is None:  # as a candump file of no frame: the same one-line error
+                self.note(None, f"not a readable MDF4 file ({problem})")
+                return
+        else:
+            try:
+                reader = can.LogReader(self.path)
+            except Exception as exc:  # python-can's readers raise anything on a bad header
+                raise LogError(f"{self.path}: cannot read: {type(exc).__name__}: {exc}") from None
         index = 0
         try:
             for msg in reader:
@@ -394,6 +402,30 @@ class LogReader:
         finally:
             self.lines = index
             reader.stop()
+
+
+def _quiet(unraisable: Any) -> None:
+    """An unraisable-exception hook that says nothing (see :func:`_open_mf4`)."""
+
+
+def _open_mf4(path: Path) -> tuple[Any, str]:
+    """python-can's MF4 reader (asammdf) for ``path``, or None and why not. A malformed
+    file leaves asammdf's half-made reader to complain from its ``__del__`` (a traceback
+    on stderr): that one is silenced here."""
+    missing = mf4_missing(path)
+    if missing:
+        raise LogError(missing)
+    hook = sys.unraisablehook
+    sys.unraisablehook = _quiet
+    try:
+        try:
+            return can.LogReader(path), ""
+        except Exception as exc:  # asammdf raises anything on junk
+            problem = f"{type(exc).__name__}: {exc}".splitlines()[0]
+        gc.collect()  # the half-made reader goes now, under the quiet hook
+        return None, problem
+    finally:
+        sys.unraisablehook = hook
 
 
 def open_log(path: Path, max_reported: int = 5) -> LogReader:

@@ -2,12 +2,14 @@
 
 ``.log`` is candump -L text (``(1700000000.123456) can0 120#0011223344556677``; python-can
 appends `` R``/`` T`` for the direction), ``.asc`` Vector ASCII, ``.blf`` Vector binary;
-``.log.gz``/``.asc.gz`` are gzip-compressed. Formats are python-can's own writers: nothing
-here formats a line by hand.
+``.log.gz``/``.asc.gz`` are gzip-compressed; ``.mf4`` is ASAM MDF4 (python-can's MF4 writer,
+which needs asammdf: the `view` extra). Formats are python-can's own writers: nothing here
+formats a line by hand.
 """
 
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
 from typing import Protocol
 
@@ -16,7 +18,17 @@ import can
 from aebd.logs.errors import LogError
 
 #: Suffixes :func:`open_writer` accepts (the last suffix, or the one before ``.gz``).
-WRITE_SUFFIXES: tuple[str, ...] = (".log", ".asc", ".blf")
+WRITE_SUFFIXES: tuple[str, ...] = (".log", ".asc", ".blf", ".mf4")
+
+
+#: The one line saying MF4 needs asammdf, or None when it is installed.
+def mf4_missing(path: Path) -> str | None:
+    if importlib.util.find_spec("asammdf") is not None:
+        return None
+    return (
+        f"{path}: MDF4 (.mf4) needs asammdf (the 'view' extra: pip install 'aebd[view]'), "
+        "which is not installed"
+    )
 
 
 class MessageSink(Protocol):
@@ -43,8 +55,12 @@ def open_writer(path: Path, channel: str = "can0") -> MessageSink:
             f"{path}: cannot record to a {fmt or 'suffix-less'} file "
             f"(use one of {', '.join(WRITE_SUFFIXES)}, optionally + .gz)"
         )
-    if fmt == ".blf" and path.suffix.lower() == ".gz":
-        raise LogError(f"{path}: python-can cannot gzip a .blf file")
+    if fmt in (".blf", ".mf4") and path.suffix.lower() == ".gz":
+        raise LogError(f"{path}: python-can cannot gzip a {fmt} file")
+    if fmt == ".mf4":
+        missing = mf4_missing(path)
+        if missing:
+            raise LogError(missing)
     try:
         if fmt == ".log":
             writer: MessageSink = can.Logger(path, channel=channel)
