@@ -22,6 +22,7 @@ if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
     command -v systemd-analyze >/dev/null 2>&1 || missing+=(systemd)
     command -v gcc >/dev/null 2>&1 || missing+=(gcc)  # for the compiled build (mypyc)
     command -v chromium >/dev/null 2>&1 || missing+=(chromium)  # the campaign report's browser test
+    command -v tmux >/dev/null 2>&1 || missing+=(tmux)  # aebd monitor's test (tests/telemetry)
     if [ ${#missing[@]} -gt 0 ]; then
         echo "setup: apt-get install ${missing[*]}"
         apt-get update -qq

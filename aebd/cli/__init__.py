@@ -12,10 +12,10 @@ from collections.abc import Sequence
 from types import ModuleType
 
 from aebd import native
-from aebd.cli import check_config, replay, run, vehicles
+from aebd.cli import check_config, monitor, replay, run, vehicles
 
 #: The subcommand modules, in the order ``--help`` lists them.
-SUBCOMMANDS: tuple[ModuleType, ...] = (run, check_config, replay, vehicles)
+SUBCOMMANDS: tuple[ModuleType, ...] = (run, check_config, replay, vehicles, monitor)
 
 
 class _Version(argparse.Action):

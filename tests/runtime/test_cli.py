@@ -19,6 +19,7 @@ def test_every_subcommand_is_registered() -> None:
         "aebd.cli.check_config",
         "aebd.cli.replay",
         "aebd.cli.vehicles",
+        "aebd.cli.monitor",
     ]
 
 

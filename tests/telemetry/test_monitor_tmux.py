@@ -1,0 +1,50 @@
+"""``aebd monitor`` as a person uses it: in tmux on a running lockstep bench, keys sent and
+the screen captured. The state goes to FULL on screen during paper_full; ``p`` pauses,
+``c`` clears the events, ``q`` quits with exit 0."""
+
+from __future__ import annotations
+
+import pytest
+
+from tests.telemetry.live_daemon import LiveDaemon
+from tools.monitor_bench import TmuxMonitor, bus_args, have_tmux, hil_sim_run
+
+pytest.importorskip("textual")
+pytest.importorskip("foxglove")
+if not have_tmux():
+    pytest.skip("no tmux (tools/setup.sh installs it as root)", allow_module_level=True)
+
+
+@pytest.mark.slow
+def test_the_monitor_shows_full_during_paper_full_and_obeys_its_keys() -> None:
+    bus = bus_args()
+    daemon = LiveDaemon(*bus, clock="bus")
+    monitor = TmuxMonitor(["--telemetry", daemon.url])
+    sim = None
+    try:
+        first = monitor.wait_for(f"telemetry {daemon.url}", 60.0)
+        assert first is not None, monitor.screen()
+        assert monitor.wait_for("q quit", 30.0) is not None  # the footer's keys
+        sim = hil_sim_run("paper_full", bus)
+        # the state line (the screen's first) reads FULL at some point, and the events
+        # panel keeps the transition
+        seen_full = monitor.wait_for("-> FULL", 120.0, poll_s=0.02)
+        assert seen_full is not None, monitor.screen()
+        assert sim.wait(300) == 0, sim.stdout.read() if sim.stdout else ""
+        done = monitor.wait_for("PARTIAL_RELEASE", 30.0)
+        assert done is not None and "TTC*" in done
+        monitor.keys("p")
+        assert monitor.wait_for("PAUSED", 20.0) is not None
+        monitor.keys("p")
+        monitor.keys("c")
+        cleared = monitor.wait_for("(no events yet)", 20.0)
+        assert cleared is not None and "-> FULL" not in cleared
+        monitor.keys("q")
+        assert monitor.wait_for("MONITOR-EXIT=0", 30.0) is not None, monitor.screen()
+    finally:
+        monitor.close()
+        if sim is not None and sim.poll() is None:
+            sim.kill()
+            sim.wait()
+        code = daemon.stop()
+    assert code == 0, daemon.text()
