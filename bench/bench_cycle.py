@@ -16,6 +16,11 @@ cycle's work is the same every pass; an interrupt is not). The last line times a
 of arithmetic: the tail this machine adds to anything short (on the 2-core development VM,
 p99.9 about 55 us on 4.3 us of work, however quiet).
 
+``--telemetry``: the same cycles again with the telemetry tap as the cycle's observer, its
+publisher thread serving a Foxglove WebSocket server on 127.0.0.1, and a client in another
+process subscribed and reading the cycle channel (issue 27: p99.9 at most 5 us above the
+pass without; the `view` extra).
+
 ``--filter``: with the lead-state estimator in the loop (issue 15: the radar declared noisy,
 0.05 m / 0.05 m/s / 0.1 m/s^2, 20 ms late; the same frames).
 
@@ -104,6 +109,11 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="as the daemon with [runtime] gc_freeze = true: collect, freeze, no automatic GC",
     )
+    ap.add_argument(
+        "--telemetry",
+        action="store_true",
+        help="also time the cycles with live telemetry served to a connected client",
+    )
     args = ap.parse_args(argv)
     print(native.describe())
     config = AebdConfig()
@@ -139,6 +149,8 @@ def main(argv: list[str] | None = None) -> int:
         best = fastest_per_cycle([p[0] for p in passes])
         print(f"  each cycle's fastest of {len(passes)} passes (the code's own tail):")
         _print(sorted(best), "(target p99.9 <= 100 us compiled)")
+    if args.telemetry:
+        _telemetry_passes(config, db, script, passes, max(1, args.repeat))
     print(f"  {machine_tail()}")
     poll = _lockstep_poll_times(db, script)
     print(
@@ -149,13 +161,86 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def _telemetry_passes(
+    config: AebdConfig,
+    db: AebDatabase,
+    script: list[list[CanFrame]],
+    bare: list[tuple[list[int], list[int], set[str]]],
+    repeat: int,
+) -> None:
+    """The passes again with the tap, the publisher thread and a reading client."""
+    import subprocess
+    import sys
+    import threading
+
+    from aebd.telemetry.live import Telemetry
+
+    tel = Telemetry("127.0.0.1:0", None)
+    assert tel.server is not None
+    url = f"ws://127.0.0.1:{tel.server.port}"
+    code = (
+        "import sys\n"
+        "from aebd.telemetry.client import TelemetryClient\n"
+        "c = TelemetryClient(sys.argv[1], ['/aebd/cycle', '/aebd/rates'])\n"
+        "n = 0\n"
+        "for _ in c.messages():\n"
+        "    n += 1\n"
+        "    if n == 1: print('reading', flush=True)\n"
+    )
+    client = subprocess.Popen(
+        [sys.executable, "-P", "-c", code, url], stdout=subprocess.PIPE, text=True
+    )
+    try:
+        tel.publisher.start()
+        warm = ControlCycle(config, db)
+        warm.observer = tel.tap
+        assert client.stdout is not None
+        ready = threading.Event()
+        out = client.stdout
+
+        def wait_reading() -> None:
+            out.readline()
+            ready.set()
+
+        threading.Thread(target=wait_reading, daemon=True).start()
+        k = 0
+        while not ready.is_set():  # cycles until the client is subscribed and reading
+            if client.poll() is not None:
+                raise SystemExit("bench_cycle: the telemetry client exited")
+            warm.run(k * 0.002, False, 0)
+            k += 1
+            time.sleep(0.002)
+        passes = [_one_pass(config, db, script, tel.tap) for _ in range(repeat)]
+        print(
+            f"bench_cycle --telemetry: the same cycles, the tap observing, its publisher "
+            f"thread serving {url} to a client in another process reading the cycle channel "
+            f"({tel.publisher.messages} messages published, {tel.tap.dropped} dropped)"
+        )
+        print("  without telemetry (first pass):")
+        _print(sorted(bare[0][0]), "")
+        print("  with telemetry and a client (first pass):")
+        _print(sorted(passes[0][0]), "(target: p99.9 at most 5 us above)")
+        if repeat > 1:
+            print(f"  each cycle's fastest of {repeat} passes, without / with:")
+            _print(sorted(fastest_per_cycle([p[0] for p in bare])), "")
+            _print(sorted(fastest_per_cycle([p[0] for p in passes])), "")
+    finally:
+        client.kill()
+        client.wait()
+        tel.close()
+
+
 def _one_pass(
-    config: AebdConfig, db: AebDatabase, script: list[list[CanFrame]]
+    config: AebdConfig,
+    db: AebDatabase,
+    script: list[list[CanFrame]],
+    observer: Any = None,
 ) -> tuple[list[int], list[int], set[str]]:
     """Every cycle of ``script`` through a fresh ControlCycle: the cycle times (ns, in
-    order), the core step's times, the states seen."""
+    order), the core step's times, the states seen. ``observer``: the cycle's (telemetry)."""
     timed_step, step_times = _timed_core_step()
     cycle = ControlCycle(config, db, core_step=timed_step)
+    cycle.observer = observer
     clock = time.perf_counter_ns
     times = [0] * len(script)
     states: set[str] = set()

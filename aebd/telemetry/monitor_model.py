@@ -27,6 +27,8 @@ from aebd.telemetry.schemas import CYCLE_TOPIC, EVENTS_TOPIC, RATES_TOPIC
 
 #: TTC* values kept for the sparkline (about 10 s at 50 Hz).
 HISTORY: Final = 500
+#: The sparkline's top: TTC* above it (and "no collision predicted") is drawn at it.
+SPARK_MAX_S: Final = 10.0
 #: Events kept on screen.
 EVENTS: Final = 12
 
@@ -113,7 +115,7 @@ class MonitorModel:
             self.events.append(f"{self.t_s:9.3f} s  state {self.state} -> {state}")
         self.state = state
         self.ttc_s = ttc
-        self.ttc_history.append(TTC_STAR_MAX_S if ttc is None else min(ttc, TTC_STAR_MAX_S))
+        self.ttc_history.append(SPARK_MAX_S if ttc is None else min(ttc, SPARK_MAX_S))
 
     # ---- the ICD bus ----
 
