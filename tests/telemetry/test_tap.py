@@ -6,6 +6,7 @@ from __future__ import annotations
 import importlib.util
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import pytest
 
@@ -122,3 +123,25 @@ def test_without_the_view_extra_one_line_says_what_is_missing(
     assert "foxglove-sdk" in line and "aebd[view]" in line
     with pytest.raises(TelemetryError, match="foxglove-sdk"):
         Telemetry("8765", None)
+
+
+def test_the_daemon_without_the_extra_says_so_and_exits_2(
+    monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
+    from aebd.runtime.daemon import EXIT_USAGE, RunOptions, run_daemon
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util,
+        "find_spec",
+        lambda name, *a: None if name in ("foxglove", "mcap") else real(name),
+    )
+    for opts in (
+        RunOptions(interface="virtual", channel="aebd-no-extra", telemetry="8765"),
+        RunOptions(interface="virtual", channel="aebd-no-extra", record_mcap=Path("x.mcap")),
+    ):
+        caplog.clear()
+        with caplog.at_level("ERROR", logger="aebd"):
+            assert run_daemon(opts) == EXIT_USAGE
+        errors = [r.getMessage() for r in caplog.records if r.levelname == "ERROR"]
+        assert len(errors) == 1 and "aebd[view]" in errors[0], errors
