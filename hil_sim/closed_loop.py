@@ -69,12 +69,15 @@ def run_closed_loop(
     vehicle: VehicleProfile | None = None,
     vehicle_arg: str | None = None,
     mcap: Path | None = None,
+    telemetry: Any = None,
 ) -> ClosedLoopResult:
     """``vehicle``: a car profile; aebd is spawned with ``--vehicle vehicle_arg`` (the name
     or file it was read from; default its name), ``--transmit`` and one ``--channel-map``
     per role, on one bus per role. A scenario fault the car cannot carry is a
     :class:`VehicleFaultError` before anything is spawned. ``mcap``: aebd records with
-    ``--record-mcap``, merged with the plant's truth into this file (hil_sim.mcap_out)."""
+    ``--record-mcap``, merged with the plant's truth into this file (hil_sim.mcap_out).
+    ``telemetry``: ``(aebd's [HOST:]PORT, the truth feed)``: aebd serves its telemetry there,
+    the :class:`hil_sim.live_truth.TruthFeed` the plant's truth."""
     codec: ProfileCodec | None = None
     spec: BusSpec | VehicleBusSpec
     if vehicle is not None:
@@ -102,7 +105,8 @@ def run_closed_loop(
         doc or None,
         out_dir / f"{stem}.aebd.toml",
         vehicle=(vehicle_arg or vehicle.name) if vehicle is not None else None,
-        extra=("--record-mcap", str(aebd_mcap)) if aebd_mcap is not None else (),
+        extra=(("--record-mcap", str(aebd_mcap)) if aebd_mcap is not None else ())
+        + (("--telemetry", telemetry[0]) if telemetry is not None else ()),
     )
     result: RunResult | None = None
     try:
@@ -128,6 +132,8 @@ def run_closed_loop(
                 controller_alive=daemon.alive,
                 vehicle=vehicle,
                 codec=codec,
+                on_start=telemetry[1].on_start if telemetry is not None else None,
+                progress=telemetry[1].progress if telemetry is not None else None,
             )
         finally:
             sim_bus.shutdown()

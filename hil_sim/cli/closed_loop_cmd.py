@@ -7,7 +7,6 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from aebd.telemetry.extra import missing_view
 from aebd.vehicles.codec import ProfileCodec
 from hil_sim.cli.common import (
     EXIT_FAIL,
@@ -19,6 +18,7 @@ from hil_sim.cli.common import (
     expectations_code,
     load_vehicle,
     print_outputs,
+    view_missing,
 )
 from hil_sim.closed_loop import ClosedLoopError, read_aebd_config, run_closed_loop
 from hil_sim.faults_vehicle import VehicleFaultError
@@ -58,6 +58,12 @@ def add_subparser(sub: Any) -> None:
         help="one MCAP file of the run: aebd's telemetry channels and raw frames (aebd run "
         "--record-mcap) and the plant's truth (the 'view' extra; docs/see-it.md)",
     )
+    p.add_argument(
+        "--telemetry",
+        metavar="[HOST:]PORT",
+        help="live: aebd serves its telemetry on PORT (aebd run --telemetry), the simulator "
+        "the plant's truth on PORT + 1 (the 'view' extra)",
+    )
     p.add_argument("--no-plot", action="store_true", help="skip the figure")
     p.add_argument(
         "--realtime",
@@ -79,9 +85,12 @@ def _run(args: argparse.Namespace) -> int:
     except (ScenarioError, ClosedLoopError, VehicleArgError, VehicleFaultError) as e:
         err(str(e))
         return EXIT_USAGE
-    missing = missing_view("mcap", "--mcap") if args.mcap is not None else None
+    missing = view_missing(args)
     if missing:
         err(missing)
+        return EXIT_USAGE
+    telemetry = _telemetry(args.telemetry) if args.telemetry is not None else None
+    if telemetry is False:
         return EXIT_USAGE
     opts = LockstepOptions(args.timeout, args.retries, args.startup_timeout)
     try:
@@ -95,6 +104,7 @@ def _run(args: argparse.Namespace) -> int:
             vehicle=vehicle,
             vehicle_arg=vehicle_arg,
             mcap=args.mcap,
+            telemetry=telemetry,
         )
     except ClosedLoopError as e:
         err(str(e))
@@ -102,6 +112,9 @@ def _run(args: argparse.Namespace) -> int:
     except OSError as e:
         err(f"cannot write to {args.out}: {e.strerror or e}")
         return EXIT_FAIL
+    finally:
+        if telemetry:
+            telemetry[1].close()
     print(f"bus: {res.bus.describe()} ({res.bus_reason})")
     if res.result is None:
         err("no result")
@@ -122,3 +135,20 @@ def _run(args: argparse.Namespace) -> int:
     if res.mcap_path is not None:
         print(f"mcap: {res.mcap_path}")
     return code
+
+
+def _telemetry(endpoint: str) -> Any:
+    """(aebd's endpoint, the truth feed on the next port), or False (said in one line)."""
+    from aebd.telemetry.sinks import TelemetryError, parse_endpoint
+    from hil_sim.live_truth import TruthFeed
+
+    try:
+        host, port = parse_endpoint(endpoint)
+        if port == 0 or port == 65535:
+            raise TelemetryError(f"--telemetry {endpoint}: give a port below 65535 (not 0)")
+        feed = TruthFeed(f"{host}:{port + 1}")
+    except TelemetryError as e:
+        err(str(e))
+        return False
+    print(f"telemetry: aebd on ws://{host}:{port}, truth on ws://{host}:{port + 1}", flush=True)
+    return f"{host}:{port}", feed

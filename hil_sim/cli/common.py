@@ -87,3 +87,18 @@ def load_vehicle(arg: str | None) -> tuple[VehicleProfile | None, str | None]:
         return None, None
     as_file = Path(arg)
     return profile, str(as_file.resolve()) if as_file.suffix == ".toml" else arg
+
+
+def view_missing(args: argparse.Namespace) -> str | None:
+    """One line if ``--mcap`` or ``--telemetry`` is asked for and the `view` extra's library
+    for it is not installed."""
+    from aebd.telemetry.extra import missing_view
+
+    for option, feature, given in (
+        ("--mcap", "mcap", args.mcap),
+        ("--telemetry", "telemetry", args.telemetry),
+    ):
+        missing = missing_view(feature, option) if given is not None else None
+        if missing:
+            return missing
+    return None

@@ -12,7 +12,6 @@ import can
 
 from aebd.logs import LogError, open_recorder
 from aebd.runtime.bus import BusArgError, BusOpenError, add_bus_arguments, open_bus, parse_bus_args
-from aebd.telemetry.extra import missing_view
 from aebd.vehicles.channels import ChannelMapError
 from aebd.vehicles.codec import ProfileCodec
 from hil_sim.car_channels import Channels, command_role, open_channels, parse_channel_map
@@ -26,6 +25,7 @@ from hil_sim.cli.common import (
     expectations_code,
     load_vehicle,
     print_outputs,
+    view_missing,
 )
 from hil_sim.faults_vehicle import VehicleFaultError
 from hil_sim.lockstep_runner import LockstepOptions
@@ -114,14 +114,10 @@ def _run(args: argparse.Namespace) -> int:
     if not args.interface:
         err("no CAN interface given (use --interface and --channel)")
         return EXIT_USAGE
-    for option, feature, given in (
-        ("--mcap", "mcap", args.mcap),
-        ("--telemetry", "telemetry", args.telemetry),
-    ):
-        missing = missing_view(feature, option) if given is not None else None
-        if missing:
-            err(missing)
-            return EXIT_USAGE
+    missing = view_missing(args)
+    if missing:
+        err(missing)
+        return EXIT_USAGE
     codec: ProfileCodec | None = None
     bus: can.BusABC | Channels
     if vehicle is not None:

@@ -1,15 +1,20 @@
 """``hil_sim closed-loop --scenario paper_full --mcap FILE``: aebd's cycle channel at 50 Hz
 plus every state change, the raw frames and the plant's truth in one file; read back, the
 cycle channel's TTC* and p_cmd equal the ``--trace`` CSV of the same run (aebd's recorded
-frames replayed) at the same times."""
+frames replayed) at the same times. With ``--telemetry`` the same run is served live too:
+aebd's cycle channel and the simulator's truth, each message equal to the file's."""
 
 from __future__ import annotations
 
 import csv
 import itertools
+import socket
 import subprocess
 import sys
+import threading
+import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -29,24 +34,80 @@ def _frames_to_candump(frames: list[dict[str, object]], path: Path) -> None:
     writer.close()
 
 
+def _two_free_ports() -> int:
+    """A port p with p + 1 free too (aebd's server and the truth's)."""
+    for _ in range(50):
+        with socket.socket() as a, socket.socket() as b:
+            a.bind(("127.0.0.1", 0))
+            p = a.getsockname()[1]
+            try:
+                b.bind(("127.0.0.1", p + 1))
+            except OSError:
+                continue
+            return int(p)
+    raise AssertionError("no two free ports side by side")
+
+
+def _read(url: str, topic: str, into: list[tuple[int, Any]]) -> None:
+    """Connect (retrying while the server is not up yet), read until 20 s of silence."""
+    from aebd.telemetry.client import ClientError, TelemetryClient
+
+    end = time.monotonic() + 120.0
+    while True:
+        try:
+            client = TelemetryClient(url, [topic], open_timeout_s=2.0)
+            break
+        except ClientError:
+            if time.monotonic() > end:
+                return
+            time.sleep(0.1)
+    try:
+        for _, t_ns, msg in client.messages(timeout_s=20.0):
+            into.append((t_ns, msg))
+    except TimeoutError:
+        pass
+    finally:
+        client.close()
+
+
 @pytest.mark.slow
 def test_paper_full_mcap_matches_the_trace_of_the_same_run(tmp_path: Path) -> None:
     mcap = tmp_path / "out" / "paper_full.mcap"
     mcap.parent.mkdir()
-    run = subprocess.run(
+    port = _two_free_ports()
+    run = subprocess.Popen(
         [
             *(sys.executable, "-P", "-m", "hil_sim", "closed-loop", "--scenario", "paper_full"),
             *("--out", str(tmp_path / "out"), "--no-plot", "--mcap", str(mcap)),
+            *("--telemetry", f"127.0.0.1:{port}"),
         ],
-        capture_output=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
         text=True,
-        timeout=600,
     )
-    assert run.returncode == 0, run.stdout + run.stderr
-    assert f"mcap: {mcap}" in run.stdout
+    assert run.stdout is not None
+    first = run.stdout.readline()
+    assert first.startswith(f"telemetry: aebd on ws://127.0.0.1:{port}, truth on "), first
+    live: dict[str, list[tuple[int, Any]]] = {CYCLE_TOPIC: [], TRUTH_TOPIC: []}
+    readers = [
+        threading.Thread(target=_read, args=(f"ws://127.0.0.1:{p}", topic, live[topic]))
+        for p, topic in ((port, CYCLE_TOPIC), (port + 1, TRUTH_TOPIC))
+    ]
+    for r in readers:
+        r.start()
+    out = first + run.stdout.read()
+    assert run.wait(600) == 0, out
+    for r in readers:
+        r.join(60)
+    assert f"mcap: {mcap}" in out
     assert not (tmp_path / "out" / "paper_full.aebd.mcap").exists()  # merged, removed
     messages, schemas = read_mcap(mcap)
     assert {CYCLE_TOPIC, EVENTS_TOPIC, CAN_TOPIC, TRUTH_TOPIC} <= set(messages)
+    # live, both servers sent what the file holds (a client may have joined late)
+    for topic, got in live.items():
+        recorded = dict(messages[topic])
+        assert len(got) >= 100, topic
+        assert all(recorded[t] == msg for t, msg in got), topic
     for topic, (name, _, schema, _) in schemas.items():
         assert (name, schema) == SCHEMAS[topic]
         check_against_schema(messages[topic][0][1], schema, topic)
