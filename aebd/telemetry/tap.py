@@ -65,7 +65,9 @@ class TelemetryTap:
         "_queue",
         "_rates_bin",
         "_selection",
+        "_stage",
         "_state",
+        "_tracks",
         "dropped",
         "frames",
         "queue_len",
@@ -81,6 +83,8 @@ class TelemetryTap:
         self._state: object = None
         self._flags = -1
         self._selection: object = None
+        self._stage: object = None
+        self._tracks = False
 
     def _put(self, record: Record) -> None:
         queue = self._queue
@@ -107,7 +111,10 @@ class TelemetryTap:
             self._bin = k
             self._put(("cycle", now_s, inputs, out, flags))
         stage = cycle.inputs
-        selection = getattr(stage, "selection", None)
+        if stage is not self._stage:  # once: does this stage select among radar tracks?
+            self._stage = stage
+            self._tracks = hasattr(stage, "selection")
+        selection = stage.selection if self._tracks else None  # type: ignore[attr-defined]
         if selection is not self._selection:
             self._selection = selection
             if selection is not None:
