@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import socket
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -145,3 +146,18 @@ def test_the_daemon_without_the_extra_says_so_and_exits_2(
             assert run_daemon(opts) == EXIT_USAGE
         errors = [r.getMessage() for r in caplog.records if r.levelname == "ERROR"]
         assert len(errors) == 1 and "aebd[view]" in errors[0], errors
+
+
+def test_an_unwritable_recording_and_an_unreachable_server_are_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from aebd.cli import main as aebd_main
+
+    with pytest.raises(TelemetryError, match="cannot write"):
+        Telemetry(None, tmp_path / "no" / "such" / "x.mcap")
+    with socket.socket() as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    assert aebd_main(["monitor", "--telemetry", f"127.0.0.1:{port}"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("aebd monitor: error: ws://127.0.0.1:"), err
