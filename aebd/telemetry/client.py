@@ -39,6 +39,8 @@ class TelemetryClient:
         self.url = url
         self._want = set(topics)
         self._topic_of: dict[int, str] = {}
+        #: the server's ``serverInfo`` (its name and capabilities), once received
+        self.server_info: dict[str, Any] = {}
         self._next_id = 1
         self._stack = ExitStack()
         try:
@@ -57,6 +59,8 @@ class TelemetryClient:
 
     def _control(self, text: str) -> None:
         msg = json.loads(text)
+        if msg.get("op") == "serverInfo":
+            self.server_info = msg
         if msg.get("op") != "advertise":
             return
         subs = []

@@ -111,7 +111,8 @@ class MonitorModel:
         self.fcw = bool(msg["fcw"])
 
     def _set_state(self, state: str, ttc: float | None) -> None:
-        if state != self.state and self.t_s is not None and self.source == "bus":
+        if state != self.state and self.t_s is not None and self._db is not None:
+            # the bus has no events channel: the monitor notes AEB_STATUS's state changes
             self.events.append(f"{self.t_s:9.3f} s  state {self.state} -> {state}")
         self.state = state
         self.ttc_s = ttc

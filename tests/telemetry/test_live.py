@@ -38,6 +38,7 @@ def test_a_client_gets_the_cycle_channel_at_50_hz_and_a_killed_one_changes_nothi
             if log_time - cycle_times[0] >= WINDOW_NS:
                 break
         client.close()
+        assert client.server_info["capabilities"] == []  # no publishing, parameters, services
         in_window = [t for t in cycle_times if t - cycle_times[0] < WINDOW_NS]
         assert 475 <= len(in_window) <= 525, len(in_window)  # 50 Hz +- 5 %
         assert len(rates) >= 9

@@ -1,6 +1,7 @@
 """``aebd monitor`` as a person uses it: in tmux on a running lockstep bench, keys sent and
-the screen captured. The state goes to FULL on screen during paper_full; ``p`` pauses,
-``c`` clears the events, ``q`` quits with exit 0."""
+the screen captured. The state goes to FULL on screen during paper_full, read from the
+telemetry stream and, by a second monitor, from the ICD bus itself; ``p`` pauses, ``c``
+clears the events, ``q`` quits with exit 0."""
 
 from __future__ import annotations
 
@@ -20,16 +21,21 @@ def test_the_monitor_shows_full_during_paper_full_and_obeys_its_keys() -> None:
     bus = bus_args()
     daemon = LiveDaemon(*bus, clock="bus")
     monitor = TmuxMonitor(["--telemetry", daemon.url])
+    on_bus = TmuxMonitor(bus)  # the same bench, the monitor reading the ICD bus itself
     sim = None
     try:
         first = monitor.wait_for(f"telemetry {daemon.url}", 60.0)
         assert first is not None, monitor.screen()
         assert monitor.wait_for("q quit", 30.0) is not None  # the footer's keys
+        assert on_bus.wait_for("q quit", 30.0) is not None
         sim = hil_sim_run("paper_full", bus)
         # the state line (the screen's first) reads FULL at some point, and the events
         # panel keeps the transition
         seen_full = monitor.wait_for("-> FULL", 120.0, poll_s=0.02)
         assert seen_full is not None, monitor.screen()
+        bus_full = on_bus.wait_for("state PARTIAL_RECOVERY -> FULL", 60.0, poll_s=0.02)
+        assert bus_full is not None, on_bus.screen()
+        assert "AEB_STATUS" in bus_full and "RADAR_LEAD" in bus_full  # rates of the bus
         assert sim.wait(300) == 0, sim.stdout.read() if sim.stdout else ""
         done = monitor.wait_for("PARTIAL_RELEASE", 30.0)
         assert done is not None and "TTC*" in done
@@ -43,6 +49,7 @@ def test_the_monitor_shows_full_during_paper_full_and_obeys_its_keys() -> None:
         assert monitor.wait_for("MONITOR-EXIT=0", 30.0) is not None, monitor.screen()
     finally:
         monitor.close()
+        on_bus.close()
         if sim is not None and sim.poll() is None:
             sim.kill()
             sim.wait()
