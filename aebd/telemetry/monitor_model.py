@@ -158,19 +158,25 @@ class MonitorModel:
             self.ego = f"{m.speed_mps:.2f} m/s, {m.accel_mps2:+.2f} m/s²"
 
     def _count(self, name: str, t_s: float) -> None:
-        start = self._window_start
-        if start is None:
+        if self._window_start is None:
             self._window_start = t_s
-        elif t_s - start >= 1.0:
-            span = t_s - start
-            self.rates = [
-                (n, self._window[n] / span, self._totals[n], self._errors[n])
-                for n in sorted(set(self._totals) | set(self._errors))
-            ]
-            self._window.clear()
-            self._window_start = t_s
+        else:
+            self.on_idle(t_s)
         self._window[name] += 1
         self._totals[name] += 1
+
+    def on_idle(self, t_s: float) -> None:
+        """Close the rates' window once it spans a second (also when the bus is silent)."""
+        start = self._window_start
+        if start is None or t_s - start < 1.0:
+            return
+        span = t_s - start
+        self.rates = [
+            (n, self._window[n] / span, self._totals[n], self._errors[n])
+            for n in sorted(set(self._totals) | set(self._errors))
+        ]
+        self._window.clear()
+        self._window_start = t_s
 
     # ---- text ----
 

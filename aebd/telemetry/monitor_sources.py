@@ -43,7 +43,9 @@ def bus_source(bus: Any, name: str) -> Any:
         try:
             while not stop.is_set():
                 msg = bus.recv(0.2)
-                if msg is not None and not msg.is_error_frame:
+                if msg is None:
+                    model.on_idle(time.monotonic())
+                elif not msg.is_error_frame:
                     model.on_frame(msg.arbitration_id, bytes(msg.data), time.monotonic())
             return None
         finally:

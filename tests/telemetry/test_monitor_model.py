@@ -64,3 +64,14 @@ def test_the_telemetry_channels_fill_events_and_rates() -> None:
     assert "state STANDBY -> FULL" in lines["events"]
     assert "RADAR_LEAD" in lines["rates"] and "3 errors" in lines["rates"]
     assert "telemetry dropped: 3" in lines["faults"] and "overruns: 4" in lines["faults"]
+
+
+def test_rates_close_on_a_silent_bus_too() -> None:
+    enc = Encoder(DB)
+    model = MonitorModel(DB)
+    for k in range(50):  # half a second of radar at 100 Hz, then silence
+        model.on_frame(*_raw(enc.encode(RadarLead(True, 20.0, 0.0, 0.0))), k * 0.01)
+    model.on_idle(0.9)
+    assert model.rates == []
+    model.on_idle(1.25)
+    assert [(n, round(hz)) for n, hz, _, _ in model.rates] == [("RADAR_LEAD", 40)]

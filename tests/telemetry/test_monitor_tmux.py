@@ -35,8 +35,9 @@ def test_the_monitor_shows_full_during_paper_full_and_obeys_its_keys() -> None:
         assert seen_full is not None, monitor.screen()
         bus_full = on_bus.wait_for("state PARTIAL_RECOVERY -> FULL", 60.0, poll_s=0.02)
         assert bus_full is not None, on_bus.screen()
-        assert "AEB_STATUS" in bus_full and "RADAR_LEAD" in bus_full  # rates of the bus
         assert sim.wait(300) == 0, sim.stdout.read() if sim.stdout else ""
+        rates = on_bus.wait_for("AEB_STATUS", 30.0)  # rates: over a second of frames
+        assert rates is not None and "RADAR_LEAD" in rates, on_bus.screen()
         done = monitor.wait_for("PARTIAL_RELEASE", 30.0)
         assert done is not None and "TTC*" in done
         monitor.keys("p")
