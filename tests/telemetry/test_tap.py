@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import socket
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import pytest
 
@@ -122,3 +124,40 @@ def test_without_the_view_extra_one_line_says_what_is_missing(
     assert "foxglove-sdk" in line and "aebd[view]" in line
     with pytest.raises(TelemetryError, match="foxglove-sdk"):
         Telemetry("8765", None)
+
+
+def test_the_daemon_without_the_extra_says_so_and_exits_2(
+    monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
+    from aebd.runtime.daemon import EXIT_USAGE, RunOptions, run_daemon
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util,
+        "find_spec",
+        lambda name, *a: None if name in ("foxglove", "mcap") else real(name),
+    )
+    for opts in (
+        RunOptions(interface="virtual", channel="aebd-no-extra", telemetry="8765"),
+        RunOptions(interface="virtual", channel="aebd-no-extra", record_mcap=Path("x.mcap")),
+    ):
+        caplog.clear()
+        with caplog.at_level("ERROR", logger="aebd"):
+            assert run_daemon(opts) == EXIT_USAGE
+        errors = [r.getMessage() for r in caplog.records if r.levelname == "ERROR"]
+        assert len(errors) == 1 and "aebd[view]" in errors[0], errors
+
+
+def test_an_unwritable_recording_and_an_unreachable_server_are_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from aebd.cli import main as aebd_main
+
+    with pytest.raises(TelemetryError, match="cannot write"):
+        Telemetry(None, tmp_path / "no" / "such" / "x.mcap")
+    with socket.socket() as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    assert aebd_main(["monitor", "--telemetry", f"127.0.0.1:{port}"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("aebd monitor: error: ws://127.0.0.1:"), err
