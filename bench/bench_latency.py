@@ -71,7 +71,7 @@ from aebd.codec import (
 )
 from aebd.icd import STATUS_ID
 from aebd.runtime.rt_setup import set_fifo_priority
-from tools.timing import machine_tail
+from tools.timing import machine_tail, wake_tail
 from tools.udp_daemon import aebd_run_argv, random_group
 
 R_M = 0.353
@@ -87,22 +87,6 @@ DAEMON_GAP_NS = 3_000_000
 
 def pct(sorted_vals: Sequence[float], q: float) -> float:
     return sorted_vals[min(len(sorted_vals) - 1, round(q * (len(sorted_vals) - 1)))]
-
-
-def wake_tail(n: int = 2000, sleep_s: float = 0.0005) -> str:
-    """How late ``time.sleep(sleep_s)`` returns, as one line."""
-    clock = time.monotonic_ns
-    late = []
-    for _ in range(n):
-        t0 = clock()
-        time.sleep(sleep_s)
-        late.append((clock() - t0) / 1e3 - sleep_s * 1e6)
-    late.sort()
-    return (
-        f"the machine's wake-up tail ({sleep_s * 1e3:g} ms sleep, {n} times): late by p50 "
-        f"{pct(late, 0.5):.0f} us, p99 {pct(late, 0.99):.0f} us, p99.9 {pct(late, 0.999):.0f} "
-        f"us, max {late[-1]:.0f} us"
-    )
 
 
 @dataclass(slots=True)

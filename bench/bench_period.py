@@ -10,7 +10,15 @@ Figures: the interval between consecutive cycle starts minus the 2 ms period (pe
 error), the lateness of each cycle start behind its deadline, the missed deadlines
 (overruns), and the CPU time the process used (the spin's cost).
 
+``--trigger radar`` runs :class:`~aebd.runtime.trigger.RadarTriggeredLoop` instead: the
+sensors then come from a thread on their own 2 ms grid (at their own phase, as another
+node's would), each RADAR_LEAD runs a cycle on arrival, and the figures are the gaps
+between consecutive cycle starts (the target: none above 2.2 ms except the host's own
+stalls, which the machine's tails printed beside show), the event cycles' lateness behind
+their frame's receipt, and the regular cycles' behind their deadline.
+
     .venv/bin/python bench/bench_period.py [--seconds 60] [--spin-margin-us 200] [--fifo PRIO]
+        [--trigger tick|radar]
 
 Target: 0 missed deadlines over 60 s.
 """
@@ -22,6 +30,7 @@ import gc
 import itertools
 import logging
 import os
+import threading
 import time
 import uuid
 from array import array
@@ -43,8 +52,11 @@ from aebd.icd import AEBD_RECEIVE_IDS
 from aebd.runtime.bus import open_bus
 from aebd.runtime.cycle import ControlCycle
 from aebd.runtime.monotonic import MonotonicLoop
+from aebd.runtime.pacing import wait_until_ns
 from aebd.runtime.rt_setup import freeze_gc, set_fifo_priority
 from aebd.runtime.stop import StopFlag
+from aebd.runtime.trigger import RadarTriggeredLoop
+from tools.timing import machine_tail, wake_tail
 
 R_M = 0.353
 
@@ -66,6 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--gc-freeze", action="store_true", help="as [runtime] gc_freeze")
     ap.add_argument("--no-traffic", action="store_true", help="no sensor frames")
+    ap.add_argument("--trigger", choices=("tick", "radar"), default="tick")
     args = ap.parse_args(argv)
     print(native.describe())
     logging.getLogger("aebd").setLevel(logging.ERROR)  # figures below, not log lines
@@ -85,22 +98,35 @@ def main(argv: list[str] | None = None) -> int:
         f = enc.encode(msg)  # type: ignore[arg-type]
         peer.send(can.Message(arbitration_id=f.arbitration_id, data=f.data, is_extended_id=False))
 
-    def on_cycle(cycles: int, overruns: int) -> None:
-        if cycles >= n_cycles:
-            stop.set()
-        if args.no_traffic:
-            return
-        phase = cycles % 2000
+    def sensors(k: int) -> None:
+        phase = k % 2000
         gap = 60.0 - 0.024 * phase if phase < 1000 else 36.0 + 0.012 * (phase - 1000)
         send(RadarLead(True, gap, -12.0 if phase < 1000 else 6.0, 0.0))
         send(WheelSpeeds(*(20.0 / R_M,) * 4))
         send(EgoMotion(20.0, -1.0, 1.0, 0.0))
-        if cycles % 5 == 0:
+        if k % 5 == 0:
             send(Powertrain(50.0, 5.0))
-        if cycles % 10 == 0:
+        if k % 10 == 0:
             send(DriverInput(False, True))
 
-    loop = MonotonicLoop(
+    def on_cycle(cycles: int, overruns: int) -> None:
+        if cycles >= n_cycles:
+            stop.set()
+        if not args.no_traffic and args.trigger == "tick":
+            sensors(cycles)
+
+    def sensor_thread() -> None:
+        """The sensors on their own 2 ms grid (the radar-triggered loop's traffic)."""
+        t = time.monotonic_ns() + 777_000  # another phase than the loop's
+        k = 0
+        while not stop.is_set():
+            wait_until_ns(t, 0)
+            sensors(k)
+            k += 1
+            t += 2_000_000
+
+    kind = RadarTriggeredLoop if args.trigger == "radar" else MonotonicLoop
+    loop = kind(
         cycle, bus, spin_margin_ns=args.spin_margin_us * 1000, on_cycle=on_cycle, trace=trace
     )
     if args.fifo:
@@ -111,39 +137,72 @@ def main(argv: list[str] | None = None) -> int:
         gc.collect()
     cpu0 = time.process_time()
     wall0 = time.monotonic()
-    # record cycle start times: lateness + deadline grid gives the start instants
-    orig_run_once = loop.run_once
+    # record cycle start times (tick: entering run_once, after the wait; radar: the
+    # cycle itself, run_once holds the wait)
+    if args.trigger == "tick":
+        orig_run_once = loop.run_once
 
-    def run_once(deadline_ns: int) -> int:
-        starts.append(time.monotonic_ns())
-        return orig_run_once(deadline_ns)
+        def run_once(deadline_ns: int) -> int:
+            starts.append(time.monotonic_ns())
+            return orig_run_once(deadline_ns)
 
-    loop.run_once = run_once  # type: ignore[method-assign]
+        loop.run_once = run_once  # type: ignore[method-assign]
+    else:
+        orig_cycle = loop._cycle
+
+        def one_cycle(send_status: bool) -> None:
+            starts.append(time.monotonic_ns())
+            orig_cycle(send_status)
+
+        loop._cycle = one_cycle  # type: ignore[method-assign]
+    sender = None
+    if args.trigger == "radar" and not args.no_traffic:
+        sender = threading.Thread(target=sensor_thread, daemon=True)
+        sender.start()
     loop.run(stop)
+    if sender is not None:
+        sender.join()
     wall = time.monotonic() - wall0
     cpu = time.process_time() - cpu0
     bus.shutdown()
     peer.shutdown()
 
     period = loop.period_ns
-    errors = sorted(abs((b - a) - period) for a, b in itertools.pairwise(starts))
+    intervals = [b - a for a, b in itertools.pairwise(starts)]
+    errors = sorted(abs(i - period) for i in intervals)
     late = sorted(trace)
     print(
         f"bench_period: {loop.cycles} cycles in {wall:.1f} s at {1e9 / period:.0f} Hz, "
-        f"spin margin {args.spin_margin_us} us, "
+        f"trigger {args.trigger}, spin margin {args.spin_margin_us} us, "
         f"{'no traffic' if args.no_traffic else 'with sensor traffic'}, "
         f"pid {os.getpid()}"
     )
-    print(
-        f"  period error  p50 {pct(errors, 0.5):7.1f} us  p99 {pct(errors, 0.99):7.1f} us  "
-        f"max {errors[-1] / 1000:8.1f} us"
-    )
-    print(
-        f"  start lateness p50 {pct(late, 0.5):6.1f} us  p99 {pct(late, 0.99):7.1f} us  "
-        f"max {late[-1] / 1000:8.1f} us"
-    )
+    if args.trigger == "tick":
+        print(
+            f"  period error  p50 {pct(errors, 0.5):7.1f} us  p99 {pct(errors, 0.99):7.1f} us  "
+            f"max {errors[-1] / 1000:8.1f} us"
+        )
+        print(
+            f"  start lateness p50 {pct(late, 0.5):6.1f} us  p99 {pct(late, 0.99):7.1f} us  "
+            f"max {late[-1] / 1000:8.1f} us"
+        )
+    else:
+        gaps = sorted(intervals)
+        events = loop.event_cycles  # type: ignore[attr-defined]
+        print(
+            f"  gap between cycles p50 {pct(gaps, 0.5):7.1f} us  p99 {pct(gaps, 0.99):7.1f} us"
+            f"  p99.9 {pct(gaps, 0.999):7.1f} us  max {gaps[-1] / 1000:8.1f} us; "
+            f"{sum(g > 2_200_000 for g in gaps)} above 2.2 ms (target: none but the host's)"
+        )
+        print(
+            f"  {events} cycles on a RADAR_LEAD's arrival, {loop.cycles - events} regular; "
+            f"lateness behind the frame or deadline p50 {pct(late, 0.5):6.1f} us  p99 "
+            f"{pct(late, 0.99):7.1f} us  max {late[-1] / 1000:8.1f} us"
+        )
     print(f"  missed deadlines (overruns): {loop.overruns}   (target 0 over 60 s)")
     print(f"  CPU used: {100.0 * cpu / wall:.0f} % of one core")
+    print(f"  {machine_tail(20_000)}")
+    print(f"  {wake_tail()}")
     return 0
 
 

@@ -42,3 +42,19 @@ def machine_tail(n: int = 50_000) -> str:
         f"{percentile_us(times, 0.5):.1f} us, p99.9 {percentile_us(times, 0.999):.1f} us, "
         f"max {times[-1] / 1000:.1f} us"
     )
+
+
+def wake_tail(n: int = 2000, sleep_s: float = 0.0005) -> str:
+    """How late ``time.sleep(sleep_s)`` returns (what a blocked loop waits for), one line."""
+    clock = time.monotonic_ns
+    late = [0] * n
+    for k in range(n):
+        t0 = clock()
+        time.sleep(sleep_s)
+        late[k] = clock() - t0 - round(sleep_s * 1e9)
+    late.sort()
+    return (
+        f"the machine's wake-up tail ({sleep_s * 1e3:g} ms sleep, {n} times): late by p50 "
+        f"{percentile_us(late, 0.5):.0f} us, p99 {percentile_us(late, 0.99):.0f} us, p99.9 "
+        f"{percentile_us(late, 0.999):.0f} us, max {late[-1] / 1000:.0f} us"
+    )
