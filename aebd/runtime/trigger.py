@@ -16,7 +16,8 @@ takes each frame as it comes (stamped on receipt, as in the tick loop), and:
 * keeps AEB_STATUS on its own time grid: every ``status_period_cycles`` periods (20 ms), the
   grid instant is a deadline of its own, and the first cycle at or after it sends the
   status (an event cycle just after it, or the regular one on it): the status period is
-  the tick loop's, whatever the radar's phase;
+  the tick loop's, whatever the radar's phase (``status_period_cycles = 1``: a status with
+  every cycle, as the tick loop sends);
 * bounds the event cycles: a sample completed sooner than ``period / 4`` after the last
   event cycle waits until then (a radar does not complete samples at 2 kHz; a babbling
   node that forges them costs at most 2,000 cycles a second), counted in
@@ -68,7 +69,10 @@ class RadarTriggeredLoop(MonotonicLoop):
         self.events_deferred = 0  # samples that came sooner than the minimum interval
 
     def status_now(self, t_ns: int) -> bool:
-        """Whether the cycle at ``t_ns`` sends AEB_STATUS (the status grid: see above)."""
+        """Whether the cycle at ``t_ns`` sends AEB_STATUS (the status grid: see above; a
+        status period of one cycle: every cycle, event cycles too)."""
+        if self.status_period_ns <= self.period_ns:
+            return True
         due = self.status_due_ns
         if due is not None and t_ns < due:
             return False

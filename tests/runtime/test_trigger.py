@@ -133,6 +133,16 @@ def test_status_grid_keeps_the_period_whatever_the_cycle_times(rig) -> None:  # 
     assert loop.status_due_ns == late + period
 
 
+def test_a_status_period_of_one_cycle_is_a_status_with_every_cycle() -> None:
+    bus = can.Bus(interface="virtual", channel=f"aebd-every-{uuid.uuid4().hex}")
+    try:
+        config = parse_config({"runtime": {"status_period_cycles": 1}}, source="t")
+        loop = RadarTriggeredLoop(ControlCycle(config, DB), bus, offset_us=0)
+        assert all(loop.status_now(t) for t in (0, 300_000, 400_000, 2_400_000, 2_500_000))
+    finally:
+        bus.shutdown()
+
+
 def test_the_configuration_picks_the_loop() -> None:
     bus = can.Bus(interface="virtual", channel=f"aebd-pick-{uuid.uuid4().hex}")
     try:
