@@ -18,9 +18,10 @@ takes each frame as it comes (stamped on receipt, as in the tick loop), and:
   status (an event cycle just after it, or the regular one on it): the status period is
   the tick loop's, whatever the radar's phase (``status_period_cycles = 1``: a status with
   every cycle, as the tick loop sends);
-* bounds the event cycles: a sample completed sooner than ``period / 4`` after the last
-  event cycle waits until then (a radar does not complete samples at 2 kHz; a babbling
-  node that forges them costs at most 2,000 cycles a second), counted in
+* bounds the event cycles: a sample completed sooner than ``period / 8`` (0.25 ms, one
+  frame's time on a 500 kbit/s bus) after the last event cycle waits until then (no radar
+  completes two samples within one frame time; a babbling node that forges them costs at
+  most 4,000 cycles a second, a quarter of a core at 60 us), counted in
   ``events_deferred``;
 * takes at most ``drain_max_frames`` frames off the bus between two cycles (the tick loop's
   budget per cycle; the time budget is not needed: the deadline is checked after every
@@ -47,7 +48,7 @@ from aebd.runtime.pacing import wait_until_ns
 from aebd.runtime.stop import StopSignal
 
 #: Event cycles come at most this often (a fraction of the period): see the docstring.
-MIN_EVENT_INTERVAL_PERIODS = 0.25
+MIN_EVENT_INTERVAL_PERIODS = 0.125
 #: What a cycle of :class:`RadarTriggeredLoop` is for: its deadline (or the status grid's
 #: instant), a radar sample's arrival, a sample that came too soon after the last event.
 REGULAR, EVENT, DEFERRED = 0, 1, 2
