@@ -80,7 +80,7 @@ class RuntimeConfig:
     log_level: LogLevel = "info"
     drain_max_frames: int = 64  # frames taken off the bus per monotonic cycle at most
     drain_max_us: int = 1000  # microseconds of draining per monotonic cycle at most
-    trigger: Trigger = "tick"  # monotonic clock: "tick" (every deadline) or "radar" (+ events)
+    trigger: Trigger = "radar"  # monotonic clock: "radar" (+ a cycle per radar sample) or "tick"
 
 
 @dataclass(frozen=True, slots=True)

@@ -37,7 +37,8 @@ def summary(config: AebdConfig) -> list[str]:
         f"runtime: status every {config.runtime.status_period_cycles} cycles, spin margin "
         f"{config.runtime.spin_margin_us} us, realtime_priority="
         f"{config.runtime.realtime_priority}, mlock={config.runtime.mlock}, "
-        f"gc_freeze={config.runtime.gc_freeze}, log_level={config.runtime.log_level}",
+        f"gc_freeze={config.runtime.gc_freeze}, log_level={config.runtime.log_level}, "
+        f"trigger={config.runtime.trigger}",
         f"algorithm: ttc_brake_s={alg.ttc_brake_s:g} ttc_emerg_s={alg.ttc_emerg_s:g} "
         f"control_period_s={alg.control_period_s:g} profile={alg.pressure_profile}",
         f"vehicle: mass_kg={veh.mass_kg:g} rolling_radius_m={veh.rolling_radius_m:g}",
