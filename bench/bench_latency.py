@@ -19,10 +19,11 @@ at their periods, on a consistent lead 2 m/s slower than the ego at 20 m/s:
   just before the scan arrived.
 
 Both instants are taken here, on one clock. Where the tail goes: each probe slower than
-``--slow-ms`` is put down to this process (its loop did not run for more than 0.5 ms
-around the probe: preempted or paused, so its time stamps are late), to the daemon's loop
-(the commands, one per cycle, stopped for more than 3 ms around it) or otherwise to the
-transport and the daemon's wake-up (the rest). The daemon's cycle gaps (between the commands'
+``--slow-ms`` is put down to this process (for at least half of the probe's time its loop
+did not run: preempted or paused, so its time stamps are late), to the daemon's loop (the
+commands, one per cycle, stopped for more than 3 ms around it), to the daemon's decision
+(its cycles ran, but the answer came more than two periods plus 1 ms after the probe) or
+otherwise to the transport and the daemon's wake-up. The daemon's cycle gaps (between the commands'
 arrivals) and the machine's own tails are printed beside the figures: a fixed piece of
 arithmetic timed 20,000 times (``tools.timing.machine_tail``) and how late a 0.5 ms sleep
 wakes (2,000 times), which is what a blocked daemon waits for. This process runs with its
@@ -108,7 +109,8 @@ class Record:
 class Icd:
     """The ICD bus's sensors on one group."""
 
-    def __init__(self, daemon_cfg: str) -> None:
+    def __init__(self, daemon_cfg: str, gaps: tuple[float, float] = GAPS_M) -> None:
+        self.gaps = gaps
         self.db = load_database()
         self.enc = Encoder(self.db)
         group, port = random_group()
@@ -130,7 +132,7 @@ class Icd:
     def tick(self) -> None:
         """The 2 ms sensor grid."""
         k = self.k
-        self._send(RadarLead(True, GAPS_M[self.gap_i], REL_SPEED_MPS, 0.0))
+        self._send(RadarLead(True, self.gaps[self.gap_i], REL_SPEED_MPS, 0.0))
         self._send(WheelSpeeds(*(20.0 / R_M,) * 4))
         self._send(EgoMotion(20.0, 0.0, 0.0, 0.0))
         if k % 5 == 0:
@@ -149,8 +151,8 @@ class Icd:
         """Send the probe; (its send instant, the TTC* it makes)."""
         self.gap_i ^= 1
         t = clock()
-        self._send(RadarLead(True, GAPS_M[self.gap_i], REL_SPEED_MPS, 0.0))
-        return t, GAPS_M[self.gap_i] / -REL_SPEED_MPS
+        self._send(RadarLead(True, self.gaps[self.gap_i], REL_SPEED_MPS, 0.0))
+        return t, self.gaps[self.gap_i] / -REL_SPEED_MPS
 
     def is_command(self, bus: can.BusABC, arbitration_id: int) -> bool:
         return arbitration_id == 0x200
@@ -165,8 +167,10 @@ class Icd:
 class Toyota:
     """The RAV4 profile's powertrain messages and radar scans, one group per channel."""
 
-    def __init__(self, daemon_cfg: str) -> None:
+    def __init__(self, daemon_cfg: str, gaps: tuple[float, float] = GAPS_M) -> None:
         from aebd.vehicles import load_profile
+
+        self.gaps = gaps
         from aebd.vehicles.codec import ProfileCodec, TrackValues
 
         self.db = load_database()
@@ -272,7 +276,7 @@ class Toyota:
             if clock is not None and i == len(self.track_names) - 1:
                 t_last = clock()
             if i == 0:
-                self._send(name, tv(0, GAPS_M[self.gap_i], 0.0, REL_SPEED_MPS, True, False))
+                self._send(name, tv(0, self.gaps[self.gap_i], 0.0, REL_SPEED_MPS, True, False))
             else:
                 self._send(name, tv(i, 0.0, 0.0, 0.0, False, False))
         self.scans += 1
@@ -356,21 +360,27 @@ def measure(path: Icd | Toyota, proc: subprocess.Popen[str], seconds: float) -> 
 
 def attribute(rec: Record, slow_ns: int) -> dict[str, list[float]]:
     """The probes slower than ``slow_ns`` by where their time went (see the docstring)."""
-    out: dict[str, list[float]] = {"bench": [], "daemon loop": [], "transport/wake-up": []}
+    out: dict[str, list[float]] = {
+        "bench": [],
+        "daemon loop": [],
+        "cycles ran, answer later": [],
+        "transport/wake-up": [],
+    }
     cmds = rec.commands
     for sent, got in rec.latencies:
         lat = got - sent
         if lat <= slow_ns:
             continue
-        if any(a < got and b > sent for a, b in rec.stalls):
-            out["bench"].append(lat / 1e6)
-            continue
+        stalled = sum(max(0, min(b, got) - max(a, sent)) for a, b in rec.stalls)
         i = bisect.bisect_left(cmds, sent - PERIOD_NS)
         j = bisect.bisect_right(cmds, got)
-        window = cmds[i:j]
-        gaps = [b - a for a, b in itertools.pairwise(window)]
-        if gaps and max(gaps) > DAEMON_GAP_NS:
+        gaps = [b - a for a, b in itertools.pairwise(cmds[i:j])]
+        if 2 * stalled >= lat:
+            out["bench"].append(lat / 1e6)
+        elif gaps and max(gaps) > DAEMON_GAP_NS:
             out["daemon loop"].append(lat / 1e6)
+        elif lat > 2 * PERIOD_NS + 1_000_000:
+            out["cycles ran, answer later"].append(lat / 1e6)
         else:
             out["transport/wake-up"].append(lat / 1e6)
     return out
@@ -406,6 +416,17 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--busy", action="store_true", help="a second process spins meanwhile")
     ap.add_argument("--slow-ms", type=float, default=1.0, help="the tail attributed (ms)")
+    ap.add_argument(
+        "--gaps",
+        default="20.0,20.8",
+        metavar="A,B",
+        help="the probe's two gaps (m); the old probe was 20,40 (a new object each step)",
+    )
+    ap.add_argument(
+        "--no-lead-consistency",
+        action="store_true",
+        help="[lead_consistency] enabled = false for the daemon",
+    )
     args = ap.parse_args(argv)
     print(native.describe())
     print(f"load average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} (1 and 5 min)")
@@ -418,8 +439,10 @@ def main(argv: list[str] | None = None) -> int:
             f"[runtime]\nstatus_period_cycles = 1\nrealtime_priority = "
             f"{args.daemon_fifo}\ngc_freeze = true\n"
             + (f'trigger = "{args.trigger}"\n' if args.trigger else "")
+            + ("[lead_consistency]\nenabled = false\n" if args.no_lead_consistency else "")
         )
-    path: Icd | Toyota = Icd(cfg.name) if args.path == "icd" else Toyota(cfg.name)
+    a, b = (float(x) for x in args.gaps.split(","))
+    path: Icd | Toyota = (Icd if args.path == "icd" else Toyota)(cfg.name, (a, b))
     spinner = _spinner() if args.busy else None
     proc = subprocess.Popen(path.argv, stderr=subprocess.PIPE, text=True)
     gc.collect()
@@ -474,7 +497,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  probes slower than {args.slow_ms:g} ms: {slow} of {len(lat)}, by where:")
     for what, vals in where.items():
         if vals:
-            print(f"    {what:18s} {len(vals):4d}  median {statistics.median(vals):.2f} ms")
+            print(
+                f"    {what:25s} {len(vals):4d}  median {statistics.median(vals):.2f} ms  "
+                f"max {max(vals):.2f} ms"
+            )
     return 0
 
 
