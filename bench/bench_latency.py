@@ -31,6 +31,10 @@ garbage collector frozen, so that its own collections are not in the figures.
 
     .venv/bin/python bench/bench_latency.py [--path icd|toyota] [--seconds 20]
         [--trigger tick|radar] [--daemon-fifo PRIO] [--fifo PRIO] [--busy]
+    .venv/bin/python bench/bench_latency.py --transport [--seconds 10] [--fifo PRIO]
+
+``--transport`` measures the transport alone: one frame to a process that sends it back at
+once and the round trip, every 2 ms (both ends at ``--fifo``).
 
 ``--busy``: a second process spins on the other core for the run (the acceptance's "other
 core busy"). Targets (issue 28): ICD p99 <= 0.5 ms without SCHED_FIFO on an otherwise idle
@@ -386,6 +390,50 @@ def attribute(rec: Record, slow_ns: int) -> dict[str, list[float]]:
     return out
 
 
+def _echo(group: str, port: int, seconds: float, fifo: int) -> int:
+    """The transport's far end: every frame 0x100 back as 0x101 (``--echo``)."""
+    if fifo:
+        set_fifo_priority(fifo)
+    bus = can.Bus(interface="udp_multicast", channel=group, port=port, hop_limit=0)
+    t_end = time.monotonic() + seconds
+    while time.monotonic() < t_end:
+        m = bus.recv(0.1)
+        if m is not None and m.arbitration_id == 0x100:
+            bus.send(can.Message(arbitration_id=0x101, data=m.data, is_extended_id=False))
+    bus.shutdown()
+    return 0
+
+
+def transport(seconds: float, fifo: int) -> list[float]:
+    """Round trips of one frame to an echoing process and back (ms), every 2 ms."""
+    group, port = random_group()
+    bus = can.Bus(interface="udp_multicast", channel=group, port=port, hop_limit=0)
+    argv = [sys.executable, "-P", __file__, "--echo", f"{group}:{port}:{seconds + 3}"]
+    child = subprocess.Popen([*argv, "--fifo", str(fifo)])
+    clock = time.monotonic_ns
+    rtts: list[float] = []
+    try:
+        time.sleep(1.0)
+        t_end = clock() + int(seconds * 1e9)
+        k = 0
+        while clock() < t_end and child.poll() is None:
+            k += 1
+            data = k.to_bytes(4, "little")
+            t0 = clock()
+            bus.send(can.Message(arbitration_id=0x100, data=data, is_extended_id=False))
+            while clock() - t0 < 100_000_000:
+                m = bus.recv(0.05)
+                if m is not None and m.arbitration_id == 0x101 and bytes(m.data) == data:
+                    rtts.append((clock() - t0) / 1e6)
+                    break
+            time.sleep(0.002)
+    finally:
+        child.kill()
+        child.wait()
+        bus.shutdown()
+    return sorted(rtts)
+
+
 def _spinner() -> subprocess.Popen[bytes]:
     return subprocess.Popen([sys.executable, "-c", "while True: pass"])
 
@@ -427,13 +475,34 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="[lead_consistency] enabled = false for the daemon",
     )
+    ap.add_argument(
+        "--transport",
+        action="store_true",
+        help="only the transport: round trips to an echoing process (no daemon)",
+    )
+    ap.add_argument("--echo", help=argparse.SUPPRESS)  # GROUP:PORT:SECONDS, the far end
     args = ap.parse_args(argv)
+    if args.echo:
+        group, port, secs = args.echo.rsplit(":", 2)
+        return _echo(group, int(port), float(secs), args.fifo)
     print(native.describe())
     print(f"load average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} (1 and 5 min)")
     print(machine_tail(20_000))
     print(wake_tail())
     if args.fifo:
         print(set_fifo_priority(args.fifo) or f"sensor process SCHED_FIFO {args.fifo}")
+    if args.transport:
+        rtt = transport(args.seconds, args.fifo)
+        if not rtt:
+            print("bench_latency --transport: no round trip came back")
+            return 1
+        print(
+            f"bench_latency --transport: {len(rtt)} round trips over udp_multicast (python-can,"
+            f" both ends SCHED_FIFO {args.fifo or 'off'}): p50 {pct(rtt, 0.5):.3f} ms  p99 "
+            f"{pct(rtt, 0.99):.3f} ms  p99.9 {pct(rtt, 0.999):.3f} ms  max {rtt[-1]:.3f} ms "
+            "(two hops: one hop is about half)"
+        )
+        return 0
     with tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False) as cfg:
         cfg.write(
             f"[runtime]\nstatus_period_cycles = 1\nrealtime_priority = "
