@@ -93,6 +93,9 @@ def main(argv: list[str] | None = None) -> int:
     n_cycles = round(args.seconds * 500)
     trace: array[int] = array("q")
     starts: array[int] = array("q")
+    sensor_late: array[int] = array("q")  # the sensor thread's own wake-ups (radar)
+    t_stop = [float("inf")]
+    n_cycles = n_cycles if args.trigger == "tick" else 1 << 62
 
     def send(msg: object) -> None:
         f = enc.encode(msg)  # type: ignore[arg-type]
@@ -110,8 +113,8 @@ def main(argv: list[str] | None = None) -> int:
             send(DriverInput(False, True))
 
     def on_cycle(cycles: int, overruns: int) -> None:
-        if cycles >= n_cycles:
-            stop.set()
+        if cycles >= n_cycles or (args.trigger == "radar" and time.monotonic() >= t_stop[0]):
+            stop.set()  # radar: by time (event cycles come on top of the regular ones)
         if not args.no_traffic and args.trigger == "tick":
             sensors(cycles)
 
@@ -121,6 +124,7 @@ def main(argv: list[str] | None = None) -> int:
         k = 0
         while not stop.is_set():
             wait_until_ns(t, 0)
+            sensor_late.append(time.monotonic_ns() - t)
             sensors(k)
             k += 1
             t += 2_000_000
@@ -137,6 +141,7 @@ def main(argv: list[str] | None = None) -> int:
         gc.collect()
     cpu0 = time.process_time()
     wall0 = time.monotonic()
+    t_stop[0] = wall0 + args.seconds
     # record cycle start times (tick: entering run_once, after the wait; radar: the
     # cycle itself, run_once holds the wait)
     if args.trigger == "tick":
@@ -194,6 +199,22 @@ def main(argv: list[str] | None = None) -> int:
             f"  p99.9 {pct(gaps, 0.999):7.1f} us  max {gaps[-1] / 1000:8.1f} us; "
             f"{sum(g > 2_200_000 for g in gaps)} above 2.2 ms (target: none but the host's)"
         )
+        # every cycle appends its lateness (trace, in run_once) then its start (_cycle)
+        spun_late = sum(
+            1
+            for i in range(1, len(starts))
+            if starts[i] - starts[i - 1] > 2_200_000 and trace[i] > args.spin_margin_us * 1000
+        )
+        print(
+            f"    of those, {spun_late} began more than the spin margin behind their deadline: "
+            "the loop was spinning and the host did not run it (the host's stalls)"
+        )
+        sl = sorted(sensor_late)
+        if sl:
+            print(
+                f"  the sensor thread's own wake-ups, the same time: late by p50 "
+                f"{pct(sl, 0.5):.0f} us, p99.9 {pct(sl, 0.999):.0f} us, max {sl[-1] / 1000:.0f} us"
+            )
         print(
             f"  {events} cycles on a RADAR_LEAD's arrival, {loop.cycles - events} regular; "
             f"lateness behind the frame or deadline p50 {pct(late, 0.5):6.1f} us  p99 "

@@ -98,14 +98,14 @@ class RadarTriggeredLoop(MonotonicLoop):
         io.begin_drain(self._interval_budget)
         while True:
             remaining = target - clock()
+            if remaining <= 0:  # what came since is taken after the cycle, not before it
+                return target, kind
             if io.budget_spent:
                 self.drain_capped += 1
                 wait_until_ns(target, spin)
                 return target, kind
             frame = io.recv((remaining - spin) * 1e-9 if remaining > spin else 0.0)
             if frame is None:
-                if remaining <= 0:
-                    return target, kind
                 continue
             t_ns = clock()
             self._take(frame, t_ns)
@@ -123,8 +123,8 @@ class RadarTriggeredLoop(MonotonicLoop):
         """Wait for a radar sample or ``deadline_ns``, run that cycle; the next deadline."""
         at_ns, kind = self._wait(deadline_ns)
         start = time.monotonic_ns()
-        if self.trace is not None:
-            self.trace.append(start - at_ns)
+        if self.trace is not None:  # behind the sample's arrival, or the deadline if earlier
+            self.trace.append(start - min(at_ns, deadline_ns))
         if kind != REGULAR:
             self._last_event_ns = at_ns
             self.event_cycles += kind == EVENT
