@@ -544,6 +544,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     if started:
         print(f"  daemon: {started[0].split('aebd started: ', 1)[-1]}")
+    faults = [
+        line.split("reason=", 1)[-1].split()[0] for line in err.splitlines() if "-> FAULT" in line
+    ]
+    if faults:  # a probe during a FAULT (stale inputs: this process stalled) waits it out
+        kinds = ", ".join(f"{k} x{faults.count(k)}" for k in sorted(set(faults)))
+        print(f"  daemon went to FAULT {len(faults)} times ({kinds})")
     print(
         f"  {path.name}  p50 {pct(lat, 0.5):.3f} ms  p99 {pct(lat, 0.99):.3f} ms  "
         f"p99.9 {pct(lat, 0.999):.3f} ms  max {lat[-1]:.3f} ms  mean "
