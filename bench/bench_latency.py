@@ -463,6 +463,7 @@ def main(argv: list[str] | None = None) -> int:
         help="SCHED_FIFO priority for this (sensor) process (0: none)",
     )
     ap.add_argument("--busy", action="store_true", help="a second process spins meanwhile")
+    ap.add_argument("--mlock", action="store_true", help="[runtime] mlock = true (pre-faulted)")
     ap.add_argument("--slow-ms", type=float, default=1.0, help="the tail attributed (ms)")
     ap.add_argument(
         "--gaps",
@@ -506,7 +507,7 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False) as cfg:
         cfg.write(
             f"[runtime]\nstatus_period_cycles = 1\nrealtime_priority = "
-            f"{args.daemon_fifo}\ngc_freeze = true\n"
+            f"{args.daemon_fifo}\ngc_freeze = true\nmlock = {str(args.mlock).lower()}\n"
             + (f'trigger = "{args.trigger}"\n' if args.trigger else "")
             + ("[lead_consistency]\nenabled = false\n" if args.no_lead_consistency else "")
         )
@@ -544,6 +545,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     if started:
         print(f"  daemon: {started[0].split('aebd started: ', 1)[-1]}")
+    stopped = [line for line in err.splitlines() if "aebd stopped" in line]
+    if stopped:
+        print(f"  daemon: {stopped[0].split('aebd stopped: ', 1)[-1]}")
     faults = [
         line.split("reason=", 1)[-1].split()[0] for line in err.splitlines() if "-> FAULT" in line
     ]

@@ -25,7 +25,9 @@ takes each frame as it comes (stamped on receipt, as in the tick loop), and:
   ``events_deferred``;
 * takes at most ``drain_max_frames`` frames off the bus between two cycles (the tick loop's
   budget per cycle; the time budget is not needed: the deadline is checked after every
-  frame), then sleeps to the deadline.
+  frame), then sleeps to the deadline. Before each cycle it takes what is already waiting
+  (nothing, normally: frames are taken as they come; after a stall of the process the
+  cycle runs on the newest frames, not once per stale sample of the backlog).
 
 The core takes ``now_s`` and is written for any cycle times (its timers, plans and ramps
 are in seconds; ``tests/runtime/test_trigger.py`` runs it on jittered and event-timed
@@ -98,7 +100,8 @@ class RadarTriggeredLoop(MonotonicLoop):
         io.begin_drain(self._interval_budget)
         while True:
             remaining = target - clock()
-            if remaining <= 0:  # what came since is taken after the cycle, not before it
+            if remaining <= 0:
+                self._catch_up()
                 return target, kind
             if io.budget_spent:
                 self.drain_capped += 1
@@ -112,12 +115,24 @@ class RadarTriggeredLoop(MonotonicLoop):
             if cycle.radar_samples == samples:
                 continue
             if earliest is None or t_ns >= earliest:
+                self._catch_up()
                 return t_ns, EVENT
             samples = cycle.radar_samples
             self.events_deferred += 1
             if earliest < target:
                 target = earliest
                 kind = DEFERRED
+
+    def _catch_up(self) -> None:
+        """Take what is already waiting (nothing, but after a stall of this process: then
+        the cycle runs on the newest frames, not one stale sample after the other, and the
+        echo filter sees our own frames back before it forgets them)."""
+        io = self.io
+        clock = time.monotonic_ns
+        frame = io.recv(0.0)
+        while frame is not None:
+            self._take(frame, clock())
+            frame = io.recv(0.0)
 
     def run_once(self, deadline_ns: int) -> int:
         """Wait for a radar sample or ``deadline_ns``, run that cycle; the next deadline."""

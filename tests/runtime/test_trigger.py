@@ -73,6 +73,16 @@ def test_a_radar_lead_runs_the_cycle_at_once_with_the_frames_before_it(rig) -> N
     assert before + loop.period_ns <= nxt <= time.monotonic_ns() + loop.period_ns
 
 
+def test_after_a_stall_one_cycle_runs_on_the_newest_of_the_waiting_samples(rig) -> None:  # type: ignore[no-untyped-def]
+    loop, peer, enc = rig
+    for gap_m in (30.0, 29.9, 29.8, 29.7):  # four samples came while the process stalled
+        _send(peer, enc, RadarLead(True, gap_m, -2.0, 0.0))
+    loop.run_once(_far())
+    assert (loop.cycles, loop.event_cycles, loop.cycle.radar_samples) == (1, 1, 4)
+    lead = loop.cycle.monitor.latest(RadarLead)
+    assert lead is not None and lead.gap_m == pytest.approx(29.7, abs=0.01)
+
+
 def test_frames_that_complete_no_sample_wait_for_the_deadline(rig) -> None:  # type: ignore[no-untyped-def]
     loop, peer, enc = rig
     _send(peer, enc, WheelSpeeds(*(20.0 / R,) * 4))
