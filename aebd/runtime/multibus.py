@@ -6,7 +6,8 @@ message with no role goes to ``tx_role``, the profile's command channel). The lo
 therefore stay single-bus code.
 
 - **Receiving.** It waits on all the channels at once, with ``select`` on their sockets
-  where every bus has one (socketcan, udp_multicast). Otherwise it polls them in turn,
+  where every bus has one (socketcan, udp_multicast; ``select(2)`` itself: epoll's timeout
+  is whole milliseconds). Otherwise it polls them in turn,
   at most 0.5 ms apart. Receiving is round robin, so a busy channel cannot starve a quiet
   one.
 - **Filters.** A bus filtering in software would answer ``recv(0)`` with None for a frame
@@ -47,9 +48,12 @@ class MultiBus(can.BusABC):
         self._buses = dict(buses)
         self._tx_role = tx_role
         self._next = 0
-        self._selector: selectors.DefaultSelector | None = None
+        self._selector: selectors.BaseSelector | None = None
         try:
-            sel = selectors.DefaultSelector()
+            # select(2), not the default epoll: EpollSelector rounds its timeout up to whole
+            # milliseconds, which made a blocking receive with the next deadline as its
+            # timeout (the radar-triggered loop) wake up to 1 ms late; a handful of sockets
+            sel: selectors.BaseSelector = selectors.SelectSelector()
             for role, bus in self._buses.items():
                 sel.register(bus.fileno(), selectors.EVENT_READ, role)
             self._selector = sel

@@ -217,3 +217,24 @@ def test_a_one_object_radar_completes_a_sample_with_each_scc11() -> None:
         counted[name] = stage.radar_samples - before
     assert counted.pop("SCC11") == 1
     assert set(counted.values()) == {0}
+
+
+def test_a_car_bus_waits_with_a_microsecond_timeout_not_epolls_milliseconds() -> None:
+    """The loop blocks in MultiBus.recv with the time to its deadline as the timeout; epoll
+    (the default selector) rounds that up to whole milliseconds: up to 1 ms late."""
+    import selectors
+
+    from aebd.runtime.bus import open_bus as _open
+    from aebd.runtime.multibus import MultiBus
+    from tools.udp_daemon import random_group
+
+    g1, port = random_group()
+    g2, _ = random_group()
+    buses = {"a": _open("udp_multicast", g1, {"port": port}, None)}
+    buses["b"] = _open("udp_multicast", g2, {"port": port}, None)
+    multi = MultiBus(buses, "a")
+    try:
+        assert isinstance(multi._selector, selectors.SelectSelector)
+        assert multi.recv(0.0005) is None  # nothing sent: the timeout runs out
+    finally:
+        multi.shutdown()
