@@ -108,6 +108,7 @@ CONTROLLER = (
     "aebd.runtime.outputs",
     "aebd.runtime.bus_clock",
     "aebd.runtime.monotonic",
+    "aebd.runtime.trigger",
     "aebd.runtime.daemon",
     "aebd.replay",
     "aebd.cli",
