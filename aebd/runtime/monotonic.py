@@ -1,5 +1,8 @@
 """Monotonic clock mode: the control cycle paced at 500 Hz against absolute deadlines.
 
+This is ``[runtime] trigger = "tick"``; the default, ``"radar"``, is this loop plus a cycle
+on each radar sample's arrival (:mod:`aebd.runtime.trigger`, a subclass).
+
 * Deadline ``k`` is ``t_start + k * period`` on ``time.monotonic_ns`` (integers: no drift).
   A cycle is: wait for the deadline, drain the bus with non-blocking ``recv(timeout=0)``
   (no notifier thread), run the cycle, send. When a cycle ends after the next deadline
