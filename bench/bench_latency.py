@@ -19,10 +19,11 @@ at their periods, on a consistent lead 2 m/s slower than the ego at 20 m/s:
   just before the scan arrived.
 
 Both instants are taken here, on one clock. Where the tail goes: each probe slower than
-``--slow-ms`` is put down to this process (its loop did not run for more than 0.5 ms
-around the probe: preempted or paused, so its time stamps are late), to the daemon's loop
-(the commands, one per cycle, stopped for more than 3 ms around it) or otherwise to the
-transport and the daemon's wake-up (the rest). The daemon's cycle gaps (between the commands'
+``--slow-ms`` is put down to this process (for at least half of the probe's time its loop
+did not run: preempted or paused, so its time stamps are late), to the daemon's loop (the
+commands, one per cycle, stopped for more than 3 ms around it), to the daemon's decision
+(its cycles ran, but the answer came more than two periods plus 1 ms after the probe) or
+otherwise to the transport and the daemon's wake-up. The daemon's cycle gaps (between the commands'
 arrivals) and the machine's own tails are printed beside the figures: a fixed piece of
 arithmetic timed 20,000 times (``tools.timing.machine_tail``) and how late a 0.5 ms sleep
 wakes (2,000 times), which is what a blocked daemon waits for. This process runs with its
@@ -30,6 +31,10 @@ garbage collector frozen, so that its own collections are not in the figures.
 
     .venv/bin/python bench/bench_latency.py [--path icd|toyota] [--seconds 20]
         [--trigger tick|radar] [--daemon-fifo PRIO] [--fifo PRIO] [--busy]
+    .venv/bin/python bench/bench_latency.py --transport [--seconds 10] [--fifo PRIO]
+
+``--transport`` measures the transport alone: one frame to a process that sends it back at
+once and the round trip, every 2 ms (both ends at ``--fifo``).
 
 ``--busy``: a second process spins on the other core for the run (the acceptance's "other
 core busy"). Targets (issue 28): ICD p99 <= 0.5 ms without SCHED_FIFO on an otherwise idle
@@ -71,7 +76,7 @@ from aebd.codec import (
 )
 from aebd.icd import STATUS_ID
 from aebd.runtime.rt_setup import set_fifo_priority
-from tools.timing import machine_tail
+from tools.timing import machine_tail, wake_tail
 from tools.udp_daemon import aebd_run_argv, random_group
 
 R_M = 0.353
@@ -87,22 +92,6 @@ DAEMON_GAP_NS = 3_000_000
 
 def pct(sorted_vals: Sequence[float], q: float) -> float:
     return sorted_vals[min(len(sorted_vals) - 1, round(q * (len(sorted_vals) - 1)))]
-
-
-def wake_tail(n: int = 2000, sleep_s: float = 0.0005) -> str:
-    """How late ``time.sleep(sleep_s)`` returns, as one line."""
-    clock = time.monotonic_ns
-    late = []
-    for _ in range(n):
-        t0 = clock()
-        time.sleep(sleep_s)
-        late.append((clock() - t0) / 1e3 - sleep_s * 1e6)
-    late.sort()
-    return (
-        f"the machine's wake-up tail ({sleep_s * 1e3:g} ms sleep, {n} times): late by p50 "
-        f"{pct(late, 0.5):.0f} us, p99 {pct(late, 0.99):.0f} us, p99.9 {pct(late, 0.999):.0f} "
-        f"us, max {late[-1]:.0f} us"
-    )
 
 
 @dataclass(slots=True)
@@ -124,7 +113,8 @@ class Record:
 class Icd:
     """The ICD bus's sensors on one group."""
 
-    def __init__(self, daemon_cfg: str) -> None:
+    def __init__(self, daemon_cfg: str, gaps: tuple[float, float] = GAPS_M) -> None:
+        self.gaps = gaps
         self.db = load_database()
         self.enc = Encoder(self.db)
         group, port = random_group()
@@ -146,7 +136,7 @@ class Icd:
     def tick(self) -> None:
         """The 2 ms sensor grid."""
         k = self.k
-        self._send(RadarLead(True, GAPS_M[self.gap_i], REL_SPEED_MPS, 0.0))
+        self._send(RadarLead(True, self.gaps[self.gap_i], REL_SPEED_MPS, 0.0))
         self._send(WheelSpeeds(*(20.0 / R_M,) * 4))
         self._send(EgoMotion(20.0, 0.0, 0.0, 0.0))
         if k % 5 == 0:
@@ -165,8 +155,8 @@ class Icd:
         """Send the probe; (its send instant, the TTC* it makes)."""
         self.gap_i ^= 1
         t = clock()
-        self._send(RadarLead(True, GAPS_M[self.gap_i], REL_SPEED_MPS, 0.0))
-        return t, GAPS_M[self.gap_i] / -REL_SPEED_MPS
+        self._send(RadarLead(True, self.gaps[self.gap_i], REL_SPEED_MPS, 0.0))
+        return t, self.gaps[self.gap_i] / -REL_SPEED_MPS
 
     def is_command(self, bus: can.BusABC, arbitration_id: int) -> bool:
         return arbitration_id == 0x200
@@ -181,8 +171,10 @@ class Icd:
 class Toyota:
     """The RAV4 profile's powertrain messages and radar scans, one group per channel."""
 
-    def __init__(self, daemon_cfg: str) -> None:
+    def __init__(self, daemon_cfg: str, gaps: tuple[float, float] = GAPS_M) -> None:
         from aebd.vehicles import load_profile
+
+        self.gaps = gaps
         from aebd.vehicles.codec import ProfileCodec, TrackValues
 
         self.db = load_database()
@@ -288,7 +280,7 @@ class Toyota:
             if clock is not None and i == len(self.track_names) - 1:
                 t_last = clock()
             if i == 0:
-                self._send(name, tv(0, GAPS_M[self.gap_i], 0.0, REL_SPEED_MPS, True, False))
+                self._send(name, tv(0, self.gaps[self.gap_i], 0.0, REL_SPEED_MPS, True, False))
             else:
                 self._send(name, tv(i, 0.0, 0.0, 0.0, False, False))
         self.scans += 1
@@ -372,24 +364,74 @@ def measure(path: Icd | Toyota, proc: subprocess.Popen[str], seconds: float) -> 
 
 def attribute(rec: Record, slow_ns: int) -> dict[str, list[float]]:
     """The probes slower than ``slow_ns`` by where their time went (see the docstring)."""
-    out: dict[str, list[float]] = {"bench": [], "daemon loop": [], "transport/wake-up": []}
+    out: dict[str, list[float]] = {
+        "bench": [],
+        "daemon loop": [],
+        "cycles ran, answer later": [],
+        "transport/wake-up": [],
+    }
     cmds = rec.commands
     for sent, got in rec.latencies:
         lat = got - sent
         if lat <= slow_ns:
             continue
-        if any(a < got and b > sent for a, b in rec.stalls):
-            out["bench"].append(lat / 1e6)
-            continue
+        stalled = sum(max(0, min(b, got) - max(a, sent)) for a, b in rec.stalls)
         i = bisect.bisect_left(cmds, sent - PERIOD_NS)
         j = bisect.bisect_right(cmds, got)
-        window = cmds[i:j]
-        gaps = [b - a for a, b in itertools.pairwise(window)]
-        if gaps and max(gaps) > DAEMON_GAP_NS:
+        gaps = [b - a for a, b in itertools.pairwise(cmds[i:j])]
+        if 2 * stalled >= lat:
+            out["bench"].append(lat / 1e6)
+        elif gaps and max(gaps) > DAEMON_GAP_NS:
             out["daemon loop"].append(lat / 1e6)
+        elif lat > 2 * PERIOD_NS + 1_000_000:
+            out["cycles ran, answer later"].append(lat / 1e6)
         else:
             out["transport/wake-up"].append(lat / 1e6)
     return out
+
+
+def _echo(group: str, port: int, seconds: float, fifo: int) -> int:
+    """The transport's far end: every frame 0x100 back as 0x101 (``--echo``)."""
+    if fifo:
+        set_fifo_priority(fifo)
+    bus = can.Bus(interface="udp_multicast", channel=group, port=port, hop_limit=0)
+    t_end = time.monotonic() + seconds
+    while time.monotonic() < t_end:
+        m = bus.recv(0.1)
+        if m is not None and m.arbitration_id == 0x100:
+            bus.send(can.Message(arbitration_id=0x101, data=m.data, is_extended_id=False))
+    bus.shutdown()
+    return 0
+
+
+def transport(seconds: float, fifo: int) -> list[float]:
+    """Round trips of one frame to an echoing process and back (ms), every 2 ms."""
+    group, port = random_group()
+    bus = can.Bus(interface="udp_multicast", channel=group, port=port, hop_limit=0)
+    argv = [sys.executable, "-P", __file__, "--echo", f"{group}:{port}:{seconds + 3}"]
+    child = subprocess.Popen([*argv, "--fifo", str(fifo)])
+    clock = time.monotonic_ns
+    rtts: list[float] = []
+    try:
+        time.sleep(1.0)
+        t_end = clock() + int(seconds * 1e9)
+        k = 0
+        while clock() < t_end and child.poll() is None:
+            k += 1
+            data = k.to_bytes(4, "little")
+            t0 = clock()
+            bus.send(can.Message(arbitration_id=0x100, data=data, is_extended_id=False))
+            while clock() - t0 < 100_000_000:
+                m = bus.recv(0.05)
+                if m is not None and m.arbitration_id == 0x101 and bytes(m.data) == data:
+                    rtts.append((clock() - t0) / 1e6)
+                    break
+            time.sleep(0.002)
+    finally:
+        child.kill()
+        child.wait()
+        bus.shutdown()
+    return sorted(rtts)
 
 
 def _spinner() -> subprocess.Popen[bytes]:
@@ -421,21 +463,56 @@ def main(argv: list[str] | None = None) -> int:
         help="SCHED_FIFO priority for this (sensor) process (0: none)",
     )
     ap.add_argument("--busy", action="store_true", help="a second process spins meanwhile")
+    ap.add_argument("--mlock", action="store_true", help="[runtime] mlock = true (pre-faulted)")
     ap.add_argument("--slow-ms", type=float, default=1.0, help="the tail attributed (ms)")
+    ap.add_argument(
+        "--gaps",
+        default="20.0,20.8",
+        metavar="A,B",
+        help="the probe's two gaps (m); the old probe was 20,40 (a new object each step)",
+    )
+    ap.add_argument(
+        "--no-lead-consistency",
+        action="store_true",
+        help="[lead_consistency] enabled = false for the daemon",
+    )
+    ap.add_argument(
+        "--transport",
+        action="store_true",
+        help="only the transport: round trips to an echoing process (no daemon)",
+    )
+    ap.add_argument("--echo", help=argparse.SUPPRESS)  # GROUP:PORT:SECONDS, the far end
     args = ap.parse_args(argv)
+    if args.echo:
+        group, port, secs = args.echo.rsplit(":", 2)
+        return _echo(group, int(port), float(secs), args.fifo)
     print(native.describe())
     print(f"load average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} (1 and 5 min)")
     print(machine_tail(20_000))
     print(wake_tail())
     if args.fifo:
         print(set_fifo_priority(args.fifo) or f"sensor process SCHED_FIFO {args.fifo}")
+    if args.transport:
+        rtt = transport(args.seconds, args.fifo)
+        if not rtt:
+            print("bench_latency --transport: no round trip came back")
+            return 1
+        print(
+            f"bench_latency --transport: {len(rtt)} round trips over udp_multicast (python-can,"
+            f" both ends SCHED_FIFO {args.fifo or 'off'}): p50 {pct(rtt, 0.5):.3f} ms  p99 "
+            f"{pct(rtt, 0.99):.3f} ms  p99.9 {pct(rtt, 0.999):.3f} ms  max {rtt[-1]:.3f} ms "
+            "(two hops: one hop is about half)"
+        )
+        return 0
     with tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False) as cfg:
         cfg.write(
             f"[runtime]\nstatus_period_cycles = 1\nrealtime_priority = "
-            f"{args.daemon_fifo}\ngc_freeze = true\n"
+            f"{args.daemon_fifo}\ngc_freeze = true\nmlock = {str(args.mlock).lower()}\n"
             + (f'trigger = "{args.trigger}"\n' if args.trigger else "")
+            + ("[lead_consistency]\nenabled = false\n" if args.no_lead_consistency else "")
         )
-    path: Icd | Toyota = Icd(cfg.name) if args.path == "icd" else Toyota(cfg.name)
+    a, b = (float(x) for x in args.gaps.split(","))
+    path: Icd | Toyota = (Icd if args.path == "icd" else Toyota)(cfg.name, (a, b))
     spinner = _spinner() if args.busy else None
     proc = subprocess.Popen(path.argv, stderr=subprocess.PIPE, text=True)
     gc.collect()
@@ -468,6 +545,15 @@ def main(argv: list[str] | None = None) -> int:
     )
     if started:
         print(f"  daemon: {started[0].split('aebd started: ', 1)[-1]}")
+    stopped = [line for line in err.splitlines() if "aebd stopped" in line]
+    if stopped:
+        print(f"  daemon: {stopped[0].split('aebd stopped: ', 1)[-1]}")
+    faults = [
+        line.split("reason=", 1)[-1].split()[0] for line in err.splitlines() if "-> FAULT" in line
+    ]
+    if faults:  # a probe during a FAULT (stale inputs: this process stalled) waits it out
+        kinds = ", ".join(f"{k} x{faults.count(k)}" for k in sorted(set(faults)))
+        print(f"  daemon went to FAULT {len(faults)} times ({kinds})")
     print(
         f"  {path.name}  p50 {pct(lat, 0.5):.3f} ms  p99 {pct(lat, 0.99):.3f} ms  "
         f"p99.9 {pct(lat, 0.999):.3f} ms  max {lat[-1]:.3f} ms  mean "
@@ -490,7 +576,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  probes slower than {args.slow_ms:g} ms: {slow} of {len(lat)}, by where:")
     for what, vals in where.items():
         if vals:
-            print(f"    {what:18s} {len(vals):4d}  median {statistics.median(vals):.2f} ms")
+            print(
+                f"    {what:25s} {len(vals):4d}  median {statistics.median(vals):.2f} ms  "
+                f"max {max(vals):.2f} ms"
+            )
     return 0
 
 

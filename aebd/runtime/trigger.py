@@ -16,14 +16,18 @@ takes each frame as it comes (stamped on receipt, as in the tick loop), and:
 * keeps AEB_STATUS on its own time grid: every ``status_period_cycles`` periods (20 ms), the
   grid instant is a deadline of its own, and the first cycle at or after it sends the
   status (an event cycle just after it, or the regular one on it): the status period is
-  the tick loop's, whatever the radar's phase;
-* bounds the event cycles: a sample completed sooner than ``period / 4`` after the last
-  event cycle waits until then (a radar does not complete samples at 2 kHz; a babbling
-  node that forges them costs at most 2,000 cycles a second), counted in
+  the tick loop's, whatever the radar's phase (``status_period_cycles = 1``: a status with
+  every cycle, as the tick loop sends);
+* bounds the event cycles: a sample completed sooner than ``period / 8`` (0.25 ms, one
+  frame's time on a 500 kbit/s bus) after the last event cycle waits until then (no radar
+  completes two samples within one frame time; a babbling node that forges them costs at
+  most 4,000 cycles a second, a quarter of a core at 60 us), counted in
   ``events_deferred``;
 * takes at most ``drain_max_frames`` frames off the bus between two cycles (the tick loop's
   budget per cycle; the time budget is not needed: the deadline is checked after every
-  frame), then sleeps to the deadline.
+  frame), then sleeps to the deadline. Before each cycle it takes what is already waiting
+  (nothing, normally: frames are taken as they come; after a stall of the process the
+  cycle runs on the newest frames, not once per stale sample of the backlog).
 
 The core takes ``now_s`` and is written for any cycle times (its timers, plans and ramps
 are in seconds; ``tests/runtime/test_trigger.py`` runs it on jittered and event-timed
@@ -46,7 +50,7 @@ from aebd.runtime.pacing import wait_until_ns
 from aebd.runtime.stop import StopSignal
 
 #: Event cycles come at most this often (a fraction of the period): see the docstring.
-MIN_EVENT_INTERVAL_PERIODS = 0.25
+MIN_EVENT_INTERVAL_PERIODS = 0.125
 #: What a cycle of :class:`RadarTriggeredLoop` is for: its deadline (or the status grid's
 #: instant), a radar sample's arrival, a sample that came too soon after the last event.
 REGULAR, EVENT, DEFERRED = 0, 1, 2
@@ -68,7 +72,10 @@ class RadarTriggeredLoop(MonotonicLoop):
         self.events_deferred = 0  # samples that came sooner than the minimum interval
 
     def status_now(self, t_ns: int) -> bool:
-        """Whether the cycle at ``t_ns`` sends AEB_STATUS (the status grid: see above)."""
+        """Whether the cycle at ``t_ns`` sends AEB_STATUS (the status grid: see above; a
+        status period of one cycle: every cycle, event cycles too)."""
+        if self.status_period_ns <= self.period_ns:
+            return True
         due = self.status_due_ns
         if due is not None and t_ns < due:
             return False
@@ -93,20 +100,22 @@ class RadarTriggeredLoop(MonotonicLoop):
         io.begin_drain(self._interval_budget)
         while True:
             remaining = target - clock()
+            if remaining <= 0:
+                self._catch_up()
+                return target, kind
             if io.budget_spent:
                 self.drain_capped += 1
                 wait_until_ns(target, spin)
                 return target, kind
             frame = io.recv((remaining - spin) * 1e-9 if remaining > spin else 0.0)
             if frame is None:
-                if remaining <= 0:
-                    return target, kind
                 continue
             t_ns = clock()
             self._take(frame, t_ns)
             if cycle.radar_samples == samples:
                 continue
             if earliest is None or t_ns >= earliest:
+                self._catch_up()
                 return t_ns, EVENT
             samples = cycle.radar_samples
             self.events_deferred += 1
@@ -114,12 +123,23 @@ class RadarTriggeredLoop(MonotonicLoop):
                 target = earliest
                 kind = DEFERRED
 
+    def _catch_up(self) -> None:
+        """Take what is already waiting (nothing, but after a stall of this process: then
+        the cycle runs on the newest frames, not one stale sample after the other, and the
+        echo filter sees our own frames back before it forgets them)."""
+        io = self.io
+        clock = time.monotonic_ns
+        frame = io.recv(0.0)
+        while frame is not None:
+            self._take(frame, clock())
+            frame = io.recv(0.0)
+
     def run_once(self, deadline_ns: int) -> int:
         """Wait for a radar sample or ``deadline_ns``, run that cycle; the next deadline."""
         at_ns, kind = self._wait(deadline_ns)
         start = time.monotonic_ns()
-        if self.trace is not None:
-            self.trace.append(start - at_ns)
+        if self.trace is not None:  # behind the sample's arrival, or the deadline if earlier
+            self.trace.append(start - min(at_ns, deadline_ns))
         if kind != REGULAR:
             self._last_event_ns = at_ns
             self.event_cycles += kind == EVENT

@@ -73,6 +73,16 @@ def test_a_radar_lead_runs_the_cycle_at_once_with_the_frames_before_it(rig) -> N
     assert before + loop.period_ns <= nxt <= time.monotonic_ns() + loop.period_ns
 
 
+def test_after_a_stall_one_cycle_runs_on_the_newest_of_the_waiting_samples(rig) -> None:  # type: ignore[no-untyped-def]
+    loop, peer, enc = rig
+    for gap_m in (30.0, 29.9, 29.8, 29.7):  # four samples came while the process stalled
+        _send(peer, enc, RadarLead(True, gap_m, -2.0, 0.0))
+    loop.run_once(_far())
+    assert (loop.cycles, loop.event_cycles, loop.cycle.radar_samples) == (1, 1, 4)
+    lead = loop.cycle.monitor.latest(RadarLead)
+    assert lead is not None and lead.gap_m == pytest.approx(29.7, abs=0.01)
+
+
 def test_frames_that_complete_no_sample_wait_for_the_deadline(rig) -> None:  # type: ignore[no-untyped-def]
     loop, peer, enc = rig
     _send(peer, enc, WheelSpeeds(*(20.0 / R,) * 4))
@@ -131,6 +141,16 @@ def test_status_grid_keeps_the_period_whatever_the_cycle_times(rig) -> None:  # 
     late = sent[-1] + 3 * period + 123
     assert loop.status_now(late)
     assert loop.status_due_ns == late + period
+
+
+def test_a_status_period_of_one_cycle_is_a_status_with_every_cycle() -> None:
+    bus = can.Bus(interface="virtual", channel=f"aebd-every-{uuid.uuid4().hex}")
+    try:
+        config = parse_config({"runtime": {"status_period_cycles": 1}}, source="t")
+        loop = RadarTriggeredLoop(ControlCycle(config, DB), bus, offset_us=0)
+        assert all(loop.status_now(t) for t in (0, 300_000, 400_000, 2_400_000, 2_500_000))
+    finally:
+        bus.shutdown()
 
 
 def test_the_configuration_picks_the_loop() -> None:
@@ -197,3 +217,24 @@ def test_a_one_object_radar_completes_a_sample_with_each_scc11() -> None:
         counted[name] = stage.radar_samples - before
     assert counted.pop("SCC11") == 1
     assert set(counted.values()) == {0}
+
+
+def test_a_car_bus_waits_with_a_microsecond_timeout_not_epolls_milliseconds() -> None:
+    """The loop blocks in MultiBus.recv with the time to its deadline as the timeout; epoll
+    (the default selector) rounds that up to whole milliseconds: up to 1 ms late."""
+    import selectors
+
+    from aebd.runtime.bus import open_bus as _open
+    from aebd.runtime.multibus import MultiBus
+    from tools.udp_daemon import random_group
+
+    g1, port = random_group()
+    g2, _ = random_group()
+    buses = {"a": _open("udp_multicast", g1, {"port": port}, None)}
+    buses["b"] = _open("udp_multicast", g2, {"port": port}, None)
+    multi = MultiBus(buses, "a")
+    try:
+        assert isinstance(multi._selector, selectors.SelectSelector)
+        assert multi.recv(0.0005) is None  # nothing sent: the timeout runs out
+    finally:
+        multi.shutdown()
