@@ -137,14 +137,15 @@ def _install_opt_aebd() -> Path:
         )
     if not (PREFIX / "bin" / "python").exists():
         sh(str(python), "-m", "venv", "--without-pip", str(PREFIX), timeout=300)
+    site = PREFIX / "lib" / py / "site-packages"
+    (site / "aebd-deps.pth").unlink(missing_ok=True)  # pip must see no other aebd
+    pip = [sys.executable, "-m", "pip", "--python", str(PREFIX / "bin" / "python"), "install"]
+    sh(*pip, "-q", "--no-deps", "--no-index", "--force-reinstall", str(_kept_wheel()), timeout=600)
     deps = Path("/opt/aebd-deps")
     deps.mkdir(exist_ok=True)
     if not os.path.ismount(deps):
         sh("mount", "--bind", "-o", "ro", sysconfig.get_paths()["purelib"], str(deps))
-    site = PREFIX / "lib" / py / "site-packages"
     (site / "aebd-deps.pth").write_text(f"{deps}\n")
-    pip = [sys.executable, "-m", "pip", "--python", str(PREFIX / "bin" / "python"), "install"]
-    sh(*pip, "-q", "--no-deps", "--no-index", "--force-reinstall", str(_kept_wheel()), timeout=600)
     return PREFIX / "bin" / "aebd"
 
 
