@@ -62,7 +62,10 @@ def main() -> None:
     keys = [k for k in rep if k.startswith(("n_", "emergenc", "traffic_", "min_ttc_true"))]
     print(", ".join(f"{k}={rep[k]}" for k in keys))
     print(f"collision={rep['collision']} completed={rep['completed']}")
-    print(f"activations (kind, t_s, x_m, y_m, prompted): {rep['activations_json']}")
+    print(
+        "activations (kind, t_s, x_m, y_m, prompted, lowest true TTC in the second before): "
+        + rep["activations_json"]
+    )
 
 
 if __name__ == "__main__":

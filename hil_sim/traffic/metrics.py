@@ -39,6 +39,7 @@ class Activation:
     x_m: float
     y_m: float
     prompted: bool
+    ttc_s: float  # the lowest true TTC in the second before it
 
 
 def activations(log: RunLog, truth: TruthLog) -> list[Activation]:
@@ -50,9 +51,14 @@ def activations(log: RunLog, truth: TruthLog) -> list[Activation]:
         for kind, was, is_now in zip(KINDS, (fcw, partial, full), now, strict=True):
             if is_now and not was:
                 x, y = truth.where(t)
-                out.append(Activation(kind, round(t, 3), x, y, truth.prompted(t)))
+                ttc = truth.lowest_ttc_s(t)
+                out.append(Activation(kind, round(t, 3), x, y, truth.prompted(t), ttc))
         fcw, partial, full = now
     return out
+
+
+def _ttc(ttc_s: float) -> float | None:
+    return round(ttc_s, 2) if math.isfinite(ttc_s) else None
 
 
 def _per_1000km(n: int, km: float) -> float | None:
@@ -89,7 +95,7 @@ def traffic_metrics(
     out["emergencies_braked"] = len(braked)
     out["emergency_impact_speed_kph"] = round(sim.impact_speed_mps * 3.6, 3) if hit else 0.0
     out["activations_json"] = json.dumps(
-        [[a.kind, a.t_s, round(a.x_m, 1), round(a.y_m, 1), a.prompted] for a in acts]
+        [[a.kind, a.t_s, round(a.x_m, 1), round(a.y_m, 1), a.prompted, _ttc(a.ttc_s)] for a in acts]
     )
     return out
 

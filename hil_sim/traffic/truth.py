@@ -43,9 +43,11 @@ class TruthLog:
     pose_t_s: array[float] = field(default_factory=lambda: array("d"))
     pose_x_m: array[float] = field(default_factory=lambda: array("d"))
     pose_y_m: array[float] = field(default_factory=lambda: array("d"))
+    pose_ttc_s: array[float] = field(default_factory=lambda: array("d"))  # lowest since last
     distance_m: float = 0.0
     _open_since: float | None = None
     _next_pose_s: float = 0.0
+    _ttc_since_pose_s: float = math.inf
 
     def record(self, t_s: float, ttc_s: float, x_m: float, y_m: float, driven_m: float) -> None:
         self.min_ttc_s = min(self.min_ttc_s, ttc_s)
@@ -56,10 +58,13 @@ class TruthLog:
         elif self._open_since is not None:
             self.danger.append((self._open_since, t_s))
             self._open_since = None
+        self._ttc_since_pose_s = min(self._ttc_since_pose_s, ttc_s)
         if t_s + 1e-9 >= self._next_pose_s:
             self.pose_t_s.append(t_s)
             self.pose_x_m.append(x_m)
             self.pose_y_m.append(y_m)
+            self.pose_ttc_s.append(self._ttc_since_pose_s)
+            self._ttc_since_pose_s = math.inf
             self._next_pose_s = t_s + POSE_EVERY_S
 
     def finish(self, t_s: float) -> None:
@@ -74,6 +79,12 @@ class TruthLog:
             if a <= t_s and b >= lo:
                 return True
         return self._open_since is not None and self._open_since <= t_s
+
+    def lowest_ttc_s(self, t_s: float) -> float:
+        """The lowest true TTC in [t - 1 s, t] (at the poses' resolution, 0.1 s)."""
+        lo = bisect.bisect_left(self.pose_t_s, t_s - PROMPT_BEFORE_S)
+        hi = bisect.bisect_right(self.pose_t_s, t_s + POSE_EVERY_S)
+        return min(self.pose_ttc_s[lo:hi], default=math.inf)
 
     def where(self, t_s: float) -> tuple[float, float]:
         """The ego's position at (about) ``t_s``."""

@@ -135,3 +135,17 @@ def test_injected_emergencies_are_seeded_spaced_and_in_their_ranges() -> None:
             assert -40.0 / 3.6 <= e.rel_speed_mps <= -20.0 / 3.6
     other = scenario_of(_doc(emergency_every_s=300.0, seed=4)).traffic
     assert other is not None and merged_events(other, 1800.0, 3) != events
+
+
+def test_the_truth_log_says_what_prompted_an_activation() -> None:
+    from hil_sim.traffic.truth import TruthLog
+
+    log = TruthLog()
+    for k in range(300):  # 3 s at 10 ms: TTC 2.5 s from 1.0 s to 1.5 s, else 10 s
+        t = k * 0.01
+        log.record(t, 2.5 if 1.0 <= t < 1.5 else 10.0, t, 0.0, 30.0 * t)
+    log.finish(3.0)
+    assert log.danger == [(1.0, 1.5)]
+    assert log.prompted(1.2) and log.prompted(2.4) and not log.prompted(2.6)
+    assert log.lowest_ttc_s(2.0) == 2.5 and log.lowest_ttc_s(2.9) == 10.0
+    assert log.where(2.0) == pytest.approx((2.0, 0.0), abs=0.011)
