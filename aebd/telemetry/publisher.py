@@ -31,7 +31,7 @@ from aebd.telemetry.schemas import (
     log_time_ns,
 )
 from aebd.telemetry.sinks import Sink
-from aebd.telemetry.tap import Record, TelemetryTap
+from aebd.telemetry.tap import Record, TelemetryTap, rx_counts
 
 log = logging.getLogger("aebd")
 
@@ -63,8 +63,9 @@ class Publisher:
             for msg in event_messages(t_s, rec[2], rec[3], rec[4], rec[5]):
                 yield EVENTS_TOPIC, t_s, msg
         elif kind == "rates":
-            msg = rates_message(t_s, rec[2], rec[3], rec[4], self._last_rates)
-            self._last_rates = (t_s, rec[2])
+            counts = rx_counts(rec[2])
+            msg = rates_message(t_s, counts, rec[3].counters(), self.tap.dropped, self._last_rates)
+            self._last_rates = (t_s, counts)
             yield RATES_TOPIC, t_s, msg
         elif kind == "tracks":
             yield TRACKS_TOPIC, t_s, tracks_message(t_s, rec[2], rec[3], rec[4])

@@ -8,8 +8,8 @@ copied, nothing formatted) when one is due:
 * ``cycle`` records decimated to :data:`CYCLE_PERIOD_US` (50 Hz: the first cycle of each
   20 ms of the cycle's own clock), and every cycle whose state or fault flags changed;
 * ``event`` records at each such change;
-* ``rates`` records every :data:`RATES_PERIOD_US` (1 s): the receiver's counts, the cycle's
-  counters and the tap's own drops;
+* ``rates`` records every :data:`RATES_PERIOD_US` (1 s): the input stage and the cycle,
+  whose counts and counters the consumer reads (:func:`rx_counts`), with the tap's drops;
 * ``tracks`` records whenever a track radar's selector made a new selection;
 * ``can`` records of the raw frames, from :meth:`rx` / :meth:`tx` (the tap is a frame
   recorder too, for MCAP files).
@@ -123,7 +123,9 @@ class TelemetryTap:
         r = t_us // RATES_PERIOD_US
         if r != self._rates_bin:
             self._rates_bin = r
-            self._put(("rates", now_s, _rx_counts(stage), cycle.counters(), self.dropped))
+            # the counts are read by the consumer (plain ints: safe to read from its thread),
+            # not here: a snapshot of every message's counters is too long for the cycle
+            self._put(("rates", now_s, stage, cycle))
 
     def rx(self, arbitration_id: int, data: bytes, t_s: float, channel: str | None = None) -> None:
         if self.frames:
@@ -149,7 +151,7 @@ class TelemetryTap:
         return len(self._queue)
 
 
-def _rx_counts(stage: object) -> dict[str, dict[str, int]]:
+def rx_counts(stage: object) -> dict[str, dict[str, int]]:
     """Per input message, the receiver's counts (the ICD monitor's or a profile's)."""
     monitor = getattr(stage, "monitor", None)
     if monitor is not None:
