@@ -10,6 +10,7 @@ import threading
 import time
 import uuid
 from pathlib import Path
+from typing import Any
 
 from hil_sim.spawn import AEBD_COMMAND
 
@@ -76,3 +77,33 @@ def client_process(url: str, topic: str) -> subprocess.Popen[bytes]:
         stderr=subprocess.DEVNULL,
         cwd=Path(__file__).resolve().parents[2],
     )
+
+
+def spawn_reading_first_line(argv: list[str]) -> tuple[subprocess.Popen[str], str]:
+    """A process whose first line of output says where it serves, and that line."""
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    assert proc.stdout is not None
+    return proc, proc.stdout.readline()
+
+
+def read_stream(url: str, topic: str, into: list[tuple[int, Any]], silence_s: float = 20.0) -> None:
+    """Connect (retrying while the server is not up yet) and collect ``(log_time, msg)`` of
+    ``topic`` until the server closes or ``silence_s`` pass with nothing."""
+    from aebd.telemetry.client import ClientError, TelemetryClient
+
+    end = time.monotonic() + 120.0
+    while True:
+        try:
+            client = TelemetryClient(url, [topic], open_timeout_s=2.0)
+            break
+        except ClientError:
+            if time.monotonic() > end:
+                return
+            time.sleep(0.1)
+    try:
+        for _, t_ns, msg in client.messages(timeout_s=silence_s):
+            into.append((t_ns, msg))
+    except TimeoutError:
+        pass
+    finally:
+        client.close()

@@ -12,7 +12,6 @@ import socket
 import subprocess
 import sys
 import threading
-import time
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +20,7 @@ import pytest
 from aebd.logs import SyncWriter, open_writer
 from aebd.telemetry.schemas import CAN_TOPIC, CYCLE_TOPIC, EVENTS_TOPIC, SCHEMAS, TRUTH_TOPIC
 from aebd.telemetry.tap import CYCLE_PERIOD_US
+from tests.telemetry.live_daemon import read_stream, spawn_reading_first_line
 from tests.telemetry.mcap_read import check_against_schema, read_mcap
 
 pytest.importorskip("mcap")
@@ -48,49 +48,23 @@ def _two_free_ports() -> int:
     raise AssertionError("no two free ports side by side")
 
 
-def _read(url: str, topic: str, into: list[tuple[int, Any]]) -> None:
-    """Connect (retrying while the server is not up yet), read until 20 s of silence."""
-    from aebd.telemetry.client import ClientError, TelemetryClient
-
-    end = time.monotonic() + 120.0
-    while True:
-        try:
-            client = TelemetryClient(url, [topic], open_timeout_s=2.0)
-            break
-        except ClientError:
-            if time.monotonic() > end:
-                return
-            time.sleep(0.1)
-    try:
-        for _, t_ns, msg in client.messages(timeout_s=20.0):
-            into.append((t_ns, msg))
-    except TimeoutError:
-        pass
-    finally:
-        client.close()
-
-
 @pytest.mark.slow
 def test_paper_full_mcap_matches_the_trace_of_the_same_run(tmp_path: Path) -> None:
     mcap = tmp_path / "out" / "paper_full.mcap"
     mcap.parent.mkdir()
     port = _two_free_ports()
-    run = subprocess.Popen(
+    run, first = spawn_reading_first_line(
         [
             *(sys.executable, "-P", "-m", "hil_sim", "closed-loop", "--scenario", "paper_full"),
             *("--out", str(tmp_path / "out"), "--no-plot", "--mcap", str(mcap)),
             *("--telemetry", f"127.0.0.1:{port}"),
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
+        ]
     )
     assert run.stdout is not None
-    first = run.stdout.readline()
     assert first.startswith(f"telemetry: aebd on ws://127.0.0.1:{port}, truth on "), first
     live: dict[str, list[tuple[int, Any]]] = {CYCLE_TOPIC: [], TRUTH_TOPIC: []}
     readers = [
-        threading.Thread(target=_read, args=(f"ws://127.0.0.1:{p}", topic, live[topic]))
+        threading.Thread(target=read_stream, args=(f"ws://127.0.0.1:{p}", topic, live[topic]))
         for p, topic in ((port, CYCLE_TOPIC), (port + 1, TRUTH_TOPIC))
     ]
     for r in readers:

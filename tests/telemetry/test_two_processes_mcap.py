@@ -14,22 +14,10 @@ import pytest
 from aebd.icd import SIM_CLOCK_ID
 from aebd.telemetry.schemas import CAN_TOPIC, CYCLE_TOPIC, TRUTH_TOPIC
 from tests.closed_loop.test_processes import SHORT, _bus_args
+from tests.telemetry.live_daemon import read_stream, spawn_reading_first_line
 from tests.telemetry.mcap_read import read_mcap
 
 pytest.importorskip("mcap")
-
-
-def _read_truth(url: str, into: list[tuple[int, dict[str, float]]]) -> None:
-    from aebd.telemetry.client import TelemetryClient
-
-    client = TelemetryClient(url, [TRUTH_TOPIC])
-    try:
-        for _, t_ns, msg in client.messages(timeout_s=30.0):
-            into.append((t_ns, msg))
-    except TimeoutError:
-        pass
-    finally:
-        client.close()
 
 
 @pytest.mark.slow
@@ -49,20 +37,16 @@ def test_both_sides_record_their_mcap(tmp_path: Path) -> None:
     )
     live: list[tuple[int, dict[str, float]]] = []
     try:
-        sim = subprocess.Popen(
+        sim, first = spawn_reading_first_line(
             [
                 *(sys.executable, "-P", "-m", "hil_sim", "run", "--scenario", str(scenario)),
                 *(*bus, "--lockstep", "--mcap", str(truth), "--startup-timeout", "30"),
                 *("--telemetry", "127.0.0.1:0"),
-            ],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
+            ]
         )
         assert sim.stdout is not None
-        first = sim.stdout.readline()
         assert first.startswith("telemetry: truth on ws://"), first
-        reader = threading.Thread(target=_read_truth, args=(first.split()[-1], live))
+        reader = threading.Thread(target=read_stream, args=(first.split()[-1], TRUTH_TOPIC, live))
         reader.start()
         out = first + sim.stdout.read()
         sim.wait(300)
