@@ -98,6 +98,7 @@ STDLIB_EDGE = (
     "importlib",
     "heapq",
     "selectors",
+    "gc",  # aebd.logs.reader: a malformed MF4's half-made reader goes under a quiet hook
 )
 #: What only the controller's side may load: hil_sim never, at any time.
 CONTROLLER = (
