@@ -45,8 +45,9 @@ TRANSITION_TOL_S = 0.0035
 #: how far the requested pressure may be from the grid run's at the same instant. Measured
 #: (seed 28): 0.0007-0.005 MPa for the plan and the release; 0.05-0.06 MPa (3 % of 1.9 MPa)
 #: for the chained plans under a lead braking at 6 m/s^2 (paper path), where shifting the
-#: grid by 0.3-0.6 ms moves them by only 0.002-0.003 MPa: an open question for the core
-#: (docs/performance.md, issue 28), bounded here so that it cannot grow unseen
+#: grid by 0.3-0.6 ms moves them by only 0.002-0.003 MPa. It is the plan's starting TTC
+#: slope (TTC* differenced over two samples; held at -1 s/s the difference is 0.007 MPa):
+#: an open point for the core (docs/performance.md, issue 28), bounded here
 PRESSURE_TOL_MPA = 0.1
 
 Lead = Callable[[float], tuple[float, float, float]]  # t -> gap, rel speed, rel accel
