@@ -278,11 +278,16 @@ class ControlCycle:
         """Adopt a reloaded configuration between cycles; return what needs a restart.
 
         Controller parameters and plausibility margins take effect at the next cycle (the
-        controller state is kept); the bus section and the radar period need a restart.
+        controller state is kept); the bus section, the radar period and the monotonic loop's
+        trigger need a restart.
         """
         notes: list[str] = []
         if config.bus != self._config.bus:
             notes.append("[bus] changes take effect after a restart")
+        running = self._config.runtime.trigger
+        if config.runtime.trigger != running:
+            notes.append("[runtime] trigger takes effect after a restart")
+            config = replace(config, runtime=replace(config.runtime, trigger=running))
         if config.inputs != self._config.inputs:
             notes.append("[inputs] changes take effect after a restart")
             config = replace(config, inputs=self._config.inputs)

@@ -238,3 +238,11 @@ def test_a_car_bus_waits_with_a_microsecond_timeout_not_epolls_milliseconds() ->
         assert multi.recv(0.0005) is None  # nothing sent: the timeout runs out
     finally:
         multi.shutdown()
+
+
+def test_a_reload_says_the_trigger_needs_a_restart() -> None:
+    cycle = ControlCycle(parse_config({"runtime": {"trigger": "radar"}}, source="t"), DB)
+    notes = cycle.reconfigure(parse_config({"runtime": {"trigger": "tick"}}, source="t"))
+    assert notes == ["[runtime] trigger takes effect after a restart"]
+    assert cycle.config.runtime.trigger == "radar"  # what runs, until the restart
+    assert cycle.reconfigure(parse_config({"runtime": {"trigger": "radar"}}, source="t")) == []
