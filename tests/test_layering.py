@@ -165,6 +165,7 @@ def test_core_is_pure() -> None:
             (
                 *STDLIB_EDGE,
                 "aebd.config_profiles",
+                "aebd.core.activation",
                 "aebd.core.params",
                 "aebd.core.plausibility",
                 "aebd.core.lead_consistency",

@@ -41,7 +41,9 @@ class ActivationParams:
     """``[activation]`` (docs/algorithm.md, "Activation"). Decelerations in m/s^2 (> 0 is
     braking), times in s."""
 
-    enabled: bool = True
+    #: Off by default (docs/algorithm.md 11): as calibrated it delays the paper's own
+    #: emergency (paper_full) by seconds; opt in with ``enabled = true``.
+    enabled: bool = False
     system_delay_s: float = 0.3
     partial_min_decel_mps2: float = 2.5
     full_min_decel_mps2: float = 3.0

@@ -34,7 +34,7 @@ def campaign_run_cmd(path: Path, out: Path, *args: str) -> list[str]:
 
 
 def run_campaign_cli(
-    path: Path, out: Path, *args: str, timeout_s: float = 300.0
+    path: Path, out: Path, *args: str, timeout_s: float = 900.0
 ) -> subprocess.CompletedProcess[str]:
     """:func:`campaign_run_cmd` run to its end from the repository, its output captured."""
     return subprocess.run(

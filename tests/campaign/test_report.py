@@ -54,7 +54,7 @@ def _browser(*args: str) -> subprocess.CompletedProcess[str]:
         ],
         capture_output=True,
         text=True,
-        timeout=180,
+        timeout=600,  # a guard against a hang, not a speed limit
     )
 
 

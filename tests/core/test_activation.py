@@ -78,7 +78,7 @@ def _min_gap(gap: float, v_e: float, v_l: float, a_l: float, d: float) -> float:
 
 
 def test_gate_zones() -> None:
-    p = ActivationParams()
+    p = ActivationParams(enabled=True)
     # CCRs 50 km/h at 27.8 m (TTC 2 s): 3.47 m/s^2 now, more after the 0.3 s delay
     g = activation_gate(p, True, 27.8, -13.89, 0.0, 13.89, 0.0, False)
     assert g.partial and g.full and g.fcw

@@ -14,7 +14,7 @@ from aebd.icd import AebState
 from tests.core.machine_helpers import PARAMS as SEED
 from tests.core.machine_helpers import Runner, mk
 
-GATED = ControllerParams()  # the default: the gate on
+GATED = ControllerParams(activation=ActivationParams(enabled=True))  # opted in
 
 
 def _state(params: ControllerParams, inputs_list: list, ticks: int = 50) -> tuple[AebState, bool]:
@@ -26,9 +26,10 @@ def _state(params: ControllerParams, inputs_list: list, ticks: int = 50) -> tupl
     return out.state, out.fcw
 
 
-def test_the_default_has_the_gate_and_the_seed_has_not() -> None:
+def test_the_gate_is_opt_in() -> None:
     assert GATED.activation.enabled
     assert not SEED.activation.enabled
+    assert not ControllerParams().activation.enabled  # the default: off (docs/algorithm.md 11)
 
 
 @pytest.mark.parametrize(
@@ -76,5 +77,5 @@ def test_low_speed_stop_and_go_is_quiet() -> None:
 
 
 def test_thresholds_are_read() -> None:
-    strict = replace(GATED, activation=ActivationParams(full_min_decel_mps2=15.0))
+    strict = replace(GATED, activation=ActivationParams(enabled=True, full_min_decel_mps2=15.0))
     assert _state(strict, [mk(-30.0)])[0] == AebState.PARTIAL_RECOVERY

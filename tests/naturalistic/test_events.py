@@ -140,12 +140,14 @@ def test_totals_rates() -> None:
 
 
 SEED = {"activation": {"enabled": False}}
+#: The activation gate, opted in (off by default: docs/algorithm.md 11).
+GATED = {"activation": {"enabled": True}}
 
 
 def test_emergency_through_the_controller() -> None:
     """The lead brakes hard to a stop: aebd (the seed's activation) warns, brakes and goes
     FULL, and the human (who brakes hard too) agrees with each; the frames went through the
-    real codec. With the activation gate (the default) it still warns and brakes, agreed."""
+    real codec. With the activation gate (opted in) it still warns and brakes, agreed."""
     ep = synthesize("cut_out")
     run = run_shadow(ep, SEED)
     assert run.t_s.size == int(ep.duration_s / 0.002) + 1
@@ -156,7 +158,7 @@ def test_emergency_through_the_controller() -> None:
     full = next(e for e in events if e.kind == "FULL")
     assert full.ttc_star_s <= 2.0 and full.peak_pressure_mpa == pytest.approx(12.0)
     assert not np.any(run.state == AebState.FAULT)
-    gated = find_events(ep, run_shadow(ep, {}))
+    gated = find_events(ep, run_shadow(ep, GATED))
     assert {"FCW", "PARTIAL"} <= {e.kind for e in gated}
     assert all(e.agreed for e in gated)
 
@@ -168,12 +170,12 @@ def test_the_gate_quiets_stop_and_go() -> None:
     seed = find_events(ep, run_shadow(ep, SEED))
     assert any(e.kind == "PARTIAL" and not e.agreed for e in seed)
     assert any(e.kind == "FULL" for e in seed)
-    assert find_events(ep, run_shadow(ep, {})) == []
+    assert find_events(ep, run_shadow(ep, GATED)) == []
 
 
 def test_quiet_following_has_no_events() -> None:
     ep = synthesize("follow")
-    events = find_events(ep, run_shadow(ep, {}))
+    events = find_events(ep, run_shadow(ep, GATED))
     assert events == []
 
 

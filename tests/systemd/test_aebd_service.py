@@ -230,7 +230,7 @@ def _failure(restarts_before: int) -> str | None:
     if p["ActiveState"] == "failed":
         return f"{UNIT} failed ({exit_})"
     if int(p["NRestarts"]) > restarts_before or p["SubState"] == "auto-restart":
-        return f"{UNIT} restarted while starting: {p['NRestarts']} restarts ({exit_})"
+        return f"{UNIT} restarting after a failed start (NRestarts {p['NRestarts']}; {exit_})"
     return None
 
 
@@ -453,6 +453,6 @@ def test_a_unit_that_cannot_start_fails_within_a_minute_with_the_reason(
         sh("systemctl", "reset-failed", UNIT, check=False)
     message = str(err.value)
     figure(f"broken unit ({case}) reported after {took:.1f} s: {message.splitlines()[0]}")
-    assert message.startswith(f"{UNIT} failed") or message.startswith(f"{UNIT} restarted"), message
+    assert message.startswith((f"{UNIT} failed", f"{UNIT} restarting")), message
     assert "ExecMainStatus=" in message and "--- systemctl status" in message, message
     assert cause in message.split("--- systemctl status")[1], message
