@@ -160,7 +160,10 @@ def _new_plan(
     ttc_s: float,
     ttc_slope: float,
     history: LeadHistory,
+    full_allowed: bool = True,
 ) -> None:
+    """A new recovery plan; ``full_allowed``: whether the activation gate lets FULL start
+    (the partial_max rule below is a way into FULL too)."""
     alg = params.algorithm
     r0 = max_rate = 0.0
     if k.lead_accel == k.lead_accel:
@@ -198,7 +201,7 @@ def _new_plan(
         max_rate,
     )
     cap = params.estimator.partial_max_decel_mps2
-    if cap > 0.0:
+    if cap > 0.0 and full_allowed:
         # A recovery that needs more than partial braking is an emergency (section 2.3:
         # "the partial braking ... could not perform a rapid enough recovery").
         veh = params.vehicle
@@ -285,7 +288,7 @@ def _zones(
         if emerg:
             _full(params, k)
         elif brake:
-            _new_plan(params, st, k, inputs, now_s, ttc_s, ttc_slope, history)
+            _new_plan(params, st, k, inputs, now_s, ttc_s, ttc_slope, history, gate.full)
         elif inputs.lead_retracted:  # the release, from FULL's pressure (a step: as it is)
             _eval_ramp(params, k, _release_cubic(params, st.pressure_1_mpa), now_s, now_s)
             k.state, k.reason = RELEASE, exit_reason
@@ -300,13 +303,13 @@ def _zones(
         if now_s - plan.t0_s < plan.pressure.duration_s - half:  # T, also when shaped
             _eval_plan(params, k, plan, now_s)
         elif brake:
-            _new_plan(params, st, k, inputs, now_s, ttc_s, ttc_slope, history)
+            _new_plan(params, st, k, inputs, now_s, ttc_s, ttc_slope, history, gate.full)
         else:
             _start_ramp(params, st, k, now_s)
             k.state, k.reason = RELEASE, "recovered" if inputs.lead_valid else "no_lead"
         return
     if brake:
-        _new_plan(params, st, k, inputs, now_s, ttc_s, ttc_slope, history)
+        _new_plan(params, st, k, inputs, now_s, ttc_s, ttc_slope, history, gate.full)
         return
     if prev == RELEASE and st.ramp is not None:
         if _eval_ramp(params, k, st.ramp, st.ramp_t0_s, now_s):

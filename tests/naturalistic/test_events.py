@@ -139,7 +139,8 @@ def test_totals_rates() -> None:
     assert s["x_realtime_per_cpu"] == 30.0
 
 
-SEED = {"activation": {"enabled": False}}
+#: The seed's behaviour (its activation included): FULL only on TTC* < 2 s.
+SEED = {"algorithm": {"profile": "paper"}}
 #: The activation gate, opted in (off by default: docs/algorithm.md 11).
 GATED = {"activation": {"enabled": True}}
 
