@@ -38,8 +38,11 @@ def test_candump_to_mf4_and_back_replays_bit_for_bit(
     _convert(DATA / "paper_full.log.gz", mf4)
     _convert(mf4, back)
     assert _frames(back) == _frames(mf4) == _frames(DATA / "paper_full.log.gz")
+    # the golden log is the seed's behaviour: replayed under profile = "paper" (test_golden.py)
+    paper = tmp_path / "paper.toml"
+    paper.write_text('[algorithm]\nprofile = "paper"\n')
     for log in (mf4, back):
-        assert aebd_main(["replay", str(log), "--compare"]) == 0
+        assert aebd_main(["replay", str(log), "--compare", "--config", str(paper)]) == 0
         assert "MATCH: 3300 output frames identical bit for bit" in capsys.readouterr().out
 
 

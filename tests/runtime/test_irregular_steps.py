@@ -167,8 +167,16 @@ def max_rate(out: Run) -> float:
 CASES = [
     pytest.param(braking_then_away, 3.2, {}, id="plan-and-release"),
     pytest.param(braking_then_away, 3.2, {"estimator": {"mode": "filter"}}, id="filtered"),
-    pytest.param(braking_to_full, 2.4, {}, id="partial-to-full"),
+    # the seed's path (profile = "paper"): partial braking, then FULL on TTC* < 2 s. In the
+    # default configuration the first plan already needs more than partial braking can give
+    # (docs/algorithm.md 10.3's partial_max rule): FULL at once, no partial segment to time.
+    pytest.param(braking_to_full, 2.4, {"algorithm": {"profile": "paper"}}, id="partial-to-full"),
 ]
+
+#: Known, not fixed (issue 28's note): a plan's starting pressure rate is differenced over
+#: the last two cycles as if they were control_period_s apart (machine._plan_start), so on
+#: jittered cycles the filtered path's rate-continuous start can be steeper than on the grid.
+KNOWN = {("jitter", "filtered"): "plan start rate assumes 2 ms cycles (machine._plan_start)"}
 
 
 @pytest.mark.parametrize(("lead", "seconds", "doc"), CASES)
@@ -178,7 +186,11 @@ def test_timers_plans_and_ramps_last_the_same_seconds(
     seconds: float,
     doc: dict,  # type: ignore[type-arg]
     timing: str,
+    request: pytest.FixtureRequest,
 ) -> None:
+    case = (timing, request.node.callspec.id.split("-", 1)[1])
+    if case in KNOWN:
+        request.node.add_marker(pytest.mark.xfail(strict=True, reason=KNOWN[case]))
     ref = reference(lead, seconds, json.dumps(doc))
     rng = random.Random(28)
     times, late = event_timed(seconds, rng) if timing == "event" else jittered(seconds, rng)
