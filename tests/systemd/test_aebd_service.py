@@ -10,11 +10,16 @@ harmless: in the bench's throwaway guest (``/run/vcan-bench`` exists there), or 
 booted with systemd when ``AEBD_SYSTEMD_HOST_TEST=1`` says that this host may be changed
 (a disposable CI machine). Elsewhere every test is skipped with the reason.
 
+aebd is installed as an integrator installs it, not borrowed from the checkout: the wheel
+``tools/setup.sh`` built goes into its own environment ``/opt/aebd`` and ``/usr/bin/aebd``
+runs that, so where the checkout lives (/tmp, /home, /srv) cannot matter.
+
 In order (one module, one daemon at a time): the service is active only after READY; the
 journal has the state-change lines; the hardening holds (no new privileges, no
 capabilities, not root, nothing writable outside the logs directory and a private /tmp);
 ``systemctl stop`` ends with a zero command and exit 0; a hung daemon (SIGSTOP) is killed
-by the watchdog and restarted. Timings are printed (``-s``), not asserted.
+by the watchdog and restarted; a unit that cannot start fails the wait at its first failed
+start, with the reason. Timings are printed (``-s``), not asserted.
 """
 
 from __future__ import annotations
@@ -260,9 +265,11 @@ def _wait_active(timeout_s: float, restarts_before: int) -> tuple[list[str], flo
 
 def _stable(seconds: float = 3.0, timeout_s: float = START_TIMEOUT_S) -> int:
     """Wait until the service is active with the same MainPID for ``seconds``; the PID.
-    Raises at once (with the reason) when the unit fails or restarts instead."""
+    Raises at once (with the reason) when the unit fails. A restart of a unit that had
+    started is waited out (within ``timeout_s``): under emulation the daemon now and then
+    misses enough deadlines to withhold WATCHDOG=1, by design, and systemd restarts it
+    (docs/daemon.md); a unit that cannot start at all fails ``_wait_active``."""
     deadline = time.monotonic() + timeout_s
-    restarts_before = _restarts()
     pid, since = -1, time.monotonic()
     while time.monotonic() < deadline:
         props = show("ActiveState", "MainPID")
@@ -271,10 +278,10 @@ def _stable(seconds: float = 3.0, timeout_s: float = START_TIMEOUT_S) -> int:
             pid, since = cur, time.monotonic()
         elif pid > 0 and time.monotonic() - since >= seconds:
             return pid
-        if (why := _failure(restarts_before)) is not None:
-            raise _why(why)
+        if show("ActiveState")["ActiveState"] == "failed":
+            raise _why(f"{UNIT} failed: {show('Result', 'ExecMainStatus')}")
         time.sleep(0.1)
-    raise _why(f"not stably active within {timeout_s} s: {show('ActiveState')}")
+    raise _why(f"not stably active within {timeout_s} s: {show('ActiveState', 'NRestarts')}")
 
 
 def test_service_is_active_only_after_ready(installed: None) -> None:
