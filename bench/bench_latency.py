@@ -1,8 +1,10 @@
 """End-to-end latency: a radar sample sent by another process -> the command computed from it.
 
 Starts ``aebd run`` (monotonic clock) as a subprocess on private udp_multicast groups
-(hop_limit 0) with AEB_STATUS on every cycle, and plays the car's sensors from this process
-at their periods, on a consistent lead 2 m/s slower than the ego at 20 m/s:
+(hop_limit 0), or for the ICD path on a kernel SocketCAN channel as on a real host
+(``--socketcan vcan0``; the QEMU vcan bench runs it there, tests/vcan), with AEB_STATUS on
+every cycle, and plays the car's sensors from this process at their periods, on a
+consistent lead 2 m/s slower than the ego at 20 m/s:
 
 * ``--path icd`` (the ICD bus): RADAR_LEAD, wheels and ego motion at 500 Hz. Every 20-40 ms
   (sent at once, off the 2 ms grid, so at a random phase against the daemon's loop) the
@@ -31,6 +33,7 @@ garbage collector frozen, so that its own collections are not in the figures.
 
     .venv/bin/python bench/bench_latency.py [--path icd|toyota] [--seconds 20]
         [--trigger tick|radar] [--daemon-fifo PRIO] [--fifo PRIO] [--busy]
+    .venv/bin/python bench/bench_latency.py --socketcan vcan0 [...]   # a kernel channel
     .venv/bin/python bench/bench_latency.py --transport [--seconds 10] [--fifo PRIO]
 
 ``--transport`` measures the transport alone: one frame to a process that sends it back at
@@ -73,6 +76,8 @@ PERIOD_NS = 2_000_000
 BENCH_STALL_NS = 500_000
 #: commands (one per daemon cycle) further apart than this: the daemon's loop stalled (ns)
 DAEMON_GAP_NS = 3_000_000
+#: how long the daemon may take to send its first command (an emulated guest: tens of s)
+START_LIMIT_S = 180.0
 
 
 def pct(sorted_vals: Sequence[float], q: float) -> float:
@@ -109,11 +114,23 @@ def measure(path: Icd | Toyota, proc: subprocess.Popen[str], seconds: float) -> 
     cycle_id: int | None = None
     t_end = clock() + int((seconds + 2.0) * 1e9)
     last_iter = clock()
+    started = False  # the clock starts at the daemon's first command (a slow start waits)
+    give_up_ns = clock() + int(START_LIMIT_S * 1e9)
     while proc.poll() is None:
         now = clock()
         if now - last_iter > BENCH_STALL_NS:
             rec.stalls.append((last_iter, now))
         last_iter = now
+        if not started:
+            if last_cmd_ns is not None:
+                started = True
+                next_probe_ns = now + 2_000_000_000
+                t_end = now + int((seconds + 2.0) * 1e9)
+                rec.commands.clear()
+            elif now >= give_up_ns:
+                break
+            else:
+                next_probe_ns = t_end = now + 2_000_000_000
         if now >= t_end:
             break
         may_probe = probe is None and now >= next_probe_ns
@@ -258,6 +275,25 @@ def main(argv: list[str] | None = None) -> int:
         metavar="PRIO",
         help="SCHED_FIFO priority for this (sensor) process (0: none)",
     )
+    ap.add_argument(
+        "--socketcan",
+        metavar="CHANNEL",
+        help="the ICD path on a kernel SocketCAN channel (vcan0, can0) instead of udp_multicast",
+    )
+    ap.add_argument(
+        "--daemon-runtime",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="another [runtime] setting for the daemon, TOML value (repeatable)",
+    )
+    ap.add_argument(
+        "--tail-samples",
+        type=int,
+        default=20_000,
+        metavar="N",
+        help="samples of the machine's own tails (fewer on an emulated guest)",
+    )
     ap.add_argument("--busy", action="store_true", help="a second process spins meanwhile")
     ap.add_argument("--mlock", action="store_true", help="[runtime] mlock = true (pre-faulted)")
     ap.add_argument("--slow-ms", type=float, default=1.0, help="the tail attributed (ms)")
@@ -284,8 +320,8 @@ def main(argv: list[str] | None = None) -> int:
         return _echo(group, int(port), float(secs), args.fifo)
     print(native.describe())
     print(f"load average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} (1 and 5 min)")
-    print(machine_tail(20_000))
-    print(wake_tail())
+    print(machine_tail(args.tail_samples))
+    print(wake_tail(max(10, args.tail_samples // 10)))
     if args.fifo:
         print(set_fifo_priority(args.fifo) or f"sensor process SCHED_FIFO {args.fifo}")
     if args.transport:
@@ -305,10 +341,23 @@ def main(argv: list[str] | None = None) -> int:
             f"[runtime]\nstatus_period_cycles = 1\nrealtime_priority = "
             f"{args.daemon_fifo}\ngc_freeze = true\nmlock = {str(args.mlock).lower()}\n"
             + (f'trigger = "{args.trigger}"\n' if args.trigger else "")
+            + "".join(f"{kv}\n" for kv in args.daemon_runtime)
             + ("[lead_consistency]\nenabled = false\n" if args.no_lead_consistency else "")
         )
     a, b = (float(x) for x in args.gaps.split(","))
-    path: Icd | Toyota = (Icd if args.path == "icd" else Toyota)(cfg.name, (a, b))
+    if args.socketcan and args.path != "icd":
+        print("bench_latency: --socketcan is for --path icd only (a car needs its channels)")
+        return 2
+    try:
+        path: Icd | Toyota = (
+            Icd(cfg.name, (a, b), args.socketcan)
+            if args.path == "icd"
+            else Toyota(cfg.name, (a, b))
+        )
+    except (OSError, can.CanError) as e:
+        os.unlink(cfg.name)
+        print(f"bench_latency: cannot open the bus: {e}")
+        return 2
     spinner = _spinner() if args.busy else None
     proc = subprocess.Popen(path.argv, stderr=subprocess.PIPE, text=True)
     gc.collect()
@@ -335,7 +384,9 @@ def main(argv: list[str] | None = None) -> int:
     started = [line for line in err.splitlines() if "aebd started" in line]
     lat = sorted((b - a) / 1e6 for a, b in rec.latencies)
     print(
-        f"bench_latency: {len(lat)} probes over udp_multicast ({rec.lost} unanswered), "
+        f"bench_latency: {len(lat)} probes over "
+        f"{f'socketcan {args.socketcan}' if args.socketcan else 'udp_multicast'} "
+        f"({rec.lost} unanswered), "
         f"path {args.path}, daemon trigger {args.trigger or 'default'}, daemon SCHED_FIFO "
         f"{args.daemon_fifo or 'off'}{', other core busy' if args.busy else ''}"
     )

@@ -33,15 +33,24 @@ REL_SPEED_MPS = -2.0
 
 
 class Icd:
-    """The ICD bus's sensors on one group."""
+    """The ICD bus's sensors on one group (udp_multicast) or a kernel channel (socketcan)."""
 
-    def __init__(self, daemon_cfg: str, gaps: tuple[float, float] = GAPS_M) -> None:
+    def __init__(
+        self, daemon_cfg: str, gaps: tuple[float, float] = GAPS_M, socketcan: str | None = None
+    ) -> None:
         self.gaps = gaps
         self.db = load_database()
         self.enc = Encoder(self.db)
-        group, port = random_group()
-        self.bus = can.Bus(interface="udp_multicast", channel=group, port=port, hop_limit=0)
-        self.argv = aebd_run_argv(group, port, "--config", daemon_cfg, installed=True)
+        if socketcan is None:
+            group, port = random_group()
+            self.bus = can.Bus(interface="udp_multicast", channel=group, port=port, hop_limit=0)
+            self.argv = aebd_run_argv(group, port, "--config", daemon_cfg, installed=True)
+        else:  # a real host's path: the kernel's vcan0 or can0 (receive_own_messages off)
+            self.bus = can.Bus(interface="socketcan", channel=socketcan)
+            self.argv = [
+                sys.executable, "-P", "-m", "aebd", "run", "--interface", "socketcan",
+                "--channel", socketcan, "--config", daemon_cfg,
+            ]  # fmt: skip
         self.gap_i = 0
         self.k = 0
         self.name = "RADAR_LEAD -> AEB_BRAKE_CMD"
