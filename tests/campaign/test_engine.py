@@ -94,6 +94,10 @@ def test_the_command_line_on_a_separate_scheduler(tmp_path: Path) -> None:
     assert (tmp_path / "out" / "report.html").is_file()
 
 
+def _sigint_default() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_interrupt_then_resume_completes_without_rerunning(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -116,7 +120,14 @@ def test_interrupt_then_resume_completes_without_rerunning(
     cmd = campaign_run_cmd(path, out, "--workers", "1", "--no-report")
     monkeypatch.setenv(gated.ENV, str(gate))  # for every campaign process and its workers
     proc = subprocess.Popen(
-        cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        cmd,
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        # Ctrl-C must reach it even where this test runs in a shell's background job, which
+        # starts with SIGINT ignored (POSIX), an ignoring that children inherit.
+        preexec_fn=_sigint_default,
     )
     hang = time.monotonic() + 600.0  # a guard against a hang, not a speed limit
     while not list((out / "parts").glob("part-*.parquet")):
@@ -127,7 +138,11 @@ def test_interrupt_then_resume_completes_without_rerunning(
             raise AssertionError(f"no row in 600 s: {proc.communicate()}")
         time.sleep(0.1)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
+    try:
+        _, err = proc.communicate(timeout=300)  # a guard against a hang, not a speed limit
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        raise AssertionError(f"no exit 300 s after Ctrl-C: {proc.communicate()}") from None
     assert proc.returncode == 130, err
     assert "--resume" in err
     first = {r["run_id"]: r for r in read_rows_table(out).to_pylist()}
