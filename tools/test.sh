@@ -2,8 +2,8 @@
 # Set up, then run every check: ruff (lint and format), mypy (strict), pytest (all tests,
 # the closed-loop and the real-kernel vcan bench included) against the compiled wheel in
 # .venv, then the unit tests and golden logs again against the pure-Python wheel in
-# .venv-pure. Fails if any of them fails. Arguments go to the first pytest run (and skip
-# the pure one).
+# .venv-pure. Fails if any of them fails. The QEMU benches run beside the rest (below).
+# Arguments go to the first pytest run (and skip the pure one and the split).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 bash tools/setup.sh || exit 1
@@ -27,8 +27,28 @@ echo "== mypy"
 # .venv holds exactly that, imported from its site-packages (tests/test_native.py).
 # .venv/bin/pytest, not `python -m pytest`: the checkout must not go first on sys.path.
 build=$(.venv/bin/python build_backend/aebd_build.py)
-echo "== pytest, .venv: $(.venv/bin/aebd --version)"
-.venv/bin/pytest --installed-build="${build%%:*}" "$@" || status=1
+# The two QEMU benches (tests/test_vcan_bench.py: the real-kernel vcan bench;
+# tests/test_systemd_bench.py: aebd.service under systemd) are an emulated guest each, most
+# of their time spent waiting on it: with no arguments they run in a pytest of their own
+# beside the rest (the whole run takes about the time of the longer of the two, not the
+# sum), their output printed when both are done. With arguments, one pytest run as given.
+qemu_tests=(tests/test_vcan_bench.py tests/test_systemd_bench.py)
+qemu_pid=""
+if [ $# -eq 0 ]; then
+    qemu_dir=$(mktemp -d "${TMPDIR:-/tmp}/aebd-qemu-tests.XXXXXX")
+    echo "== pytest, .venv, the QEMU benches (${qemu_tests[*]}): in the background, beside the rest"
+    # its own process group, so that an interrupted test command takes its guests with it
+    setsid .venv/bin/pytest --installed-build="${build%%:*}" --basetemp="$qemu_dir/tmp" \
+        "${qemu_tests[@]}" </dev/null >"$qemu_dir/pytest.log" 2>&1 &
+    qemu_pid=$!
+    trap '[ -n "$qemu_pid" ] && kill -TERM -- "-$qemu_pid" 2>/dev/null' EXIT
+    trap 'exit 130' INT TERM
+    echo "== pytest, .venv: $(.venv/bin/aebd --version)"
+    .venv/bin/pytest --installed-build="${build%%:*}" "${qemu_tests[@]/#/--ignore=}" || status=1
+else
+    echo "== pytest, .venv: $(.venv/bin/aebd --version)"
+    .venv/bin/pytest --installed-build="${build%%:*}" "$@" || status=1
+fi
 if [ $# -eq 0 ] && [ "$build" = compiled ]; then
     # The same code uncompiled: the unit tests and the golden logs (bit for bit) once more.
     echo "== pytest, .venv-pure: $(.venv-pure/bin/aebd --version)"
@@ -36,6 +56,15 @@ if [ $# -eq 0 ] && [ "$build" = compiled ]; then
         tests/codec tests/core tests/runtime tests/logs tests/test_layering.py tests/test_native.py || status=1
 elif [ $# -eq 0 ]; then
     echo "== no pure pass: .venv is pure Python already ($build)"
+fi
+if [ -n "$qemu_pid" ]; then
+    wait "$qemu_pid"
+    qemu_rc=$?
+    echo "== pytest, .venv, the QEMU benches (exit $qemu_rc):"
+    cat "$qemu_dir/pytest.log"
+    [ $qemu_rc -eq 0 ] || status=1
+    qemu_pid=""
+    rm -rf "$qemu_dir"
 fi
 if [ $status -ne 0 ]; then echo "FAILED (ruff, mypy or pytest)"; fi
 exit $status
