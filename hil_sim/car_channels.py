@@ -27,6 +27,7 @@ from aebd.vehicles import VehicleProfile
 from aebd.vehicles.channels import channel_names
 from aebd.vehicles.channels import parse_channel_map as parse_vehicle_channel_map
 from aebd.vehicles.codec import ProfileCodec
+from hil_sim.pairbus import PairBus
 from hil_sim.runlog import ProfileControllerFrames, RunLog
 from hil_sim.simulation import Simulation
 from hil_sim.vehicle_frames import VehicleFrames
@@ -95,6 +96,25 @@ def open_channels(
             bus.shutdown()
         raise
     return Channels(buses, command_role(profile))
+
+
+def pair_channels(
+    profile: VehicleProfile, codec: ProfileCodec, name: str
+) -> tuple[Channels, dict[str, can.BusABC]]:
+    """In process: one :class:`~hil_sim.pairbus.PairBus` pair per role of ``profile``, the
+    simulator's ends filtered like :func:`open_channels` (its :class:`Channels`) and the
+    controller's ends by role (no filters: the controller sets its own)."""
+    sim_side: dict[str, can.BusABC] = {}
+    ctl_side: dict[str, can.BusABC] = {}
+    for role in profile.channels:
+        sim_side[role], ctl_side[role] = PairBus.pair(f"{name}:{role}")
+        sim_side[role].set_filters(
+            [
+                {"can_id": i, "can_mask": 0x7FF, "extended": False}
+                for i in receive_ids(profile, codec, role)
+            ]
+        )
+    return Channels(sim_side, command_role(profile)), ctl_side
 
 
 class CarLink:

@@ -6,6 +6,11 @@ serves one SIM_CLOCK. Plugins register in the entry-point group ``hil_sim.contro
 (aebd registers ``aebd = "aebd.runtime.inprocess:attach"``); ``"module:function"`` names one
 that is not installed as a plugin. hil_sim knows nothing else of the controller: it never
 imports it, it only loads what the name points to, when a campaign runs.
+
+A campaign on a car profile (``vehicle = NAME``) calls ``attach(buses, config_doc,
+vehicle=NAME)`` instead, ``buses`` the controller's end of each channel role
+(:func:`attach_vehicle`); a plugin without that keyword cannot run one (one line). A pump
+with a ``close()`` gets it called when the run ends (:func:`close_pump`).
 """
 
 from __future__ import annotations
@@ -24,6 +29,24 @@ Attach = Callable[[can.BusABC, Mapping[str, object]], Callable[[], None]]
 
 class ControllerLookupError(LookupError):
     """One line: which controller could not be found, and what is there."""
+
+
+def close_pump(pump: Callable[[], None]) -> None:
+    close = getattr(pump, "close", None)
+    if callable(close):
+        close()
+
+
+def attach_vehicle(
+    attach: Attach, buses: Mapping[str, can.BusABC], config_doc: Mapping[str, object], vehicle: str
+) -> Callable[[], None]:
+    """The plugin on a car profile's channels (role -> the controller's bus)."""
+    try:
+        return cast(Callable[..., Callable[[], None]], attach)(buses, config_doc, vehicle=vehicle)
+    except TypeError as e:
+        if "vehicle" not in str(e):
+            raise
+        raise ValueError(f"the controller takes no vehicle profile: {e}") from None
 
 
 def available() -> list[str]:

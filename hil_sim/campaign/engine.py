@@ -24,7 +24,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from hil_sim.campaign.controller import ControllerLookupError, load_controller
+from aebd.vehicles import load_profile
+from aebd.vehicles.codec import ProfileCodec
+from hil_sim.campaign.controller import (
+    Attach,
+    ControllerLookupError,
+    attach_vehicle,
+    close_pump,
+    load_controller,
+)
 from hil_sim.campaign.runs import RunSpec
 from hil_sim.campaign.spec import CampaignError, CampaignSpec
 from hil_sim.campaign.store import ResultStore
@@ -35,6 +43,7 @@ from hil_sim.campaign.worker import (
     identity_columns,
     source_hash,
 )
+from hil_sim.car_channels import pair_channels
 from hil_sim.pairbus import PairBus
 
 
@@ -74,15 +83,31 @@ def preflight(spec: CampaignSpec, runs: list[RunSpec]) -> None:
         if key in seen:
             continue
         seen.add(key)
-        a, b = PairBus.pair("preflight")
         try:
-            attach(b, run.controller_doc)
+            _try_attach(attach, run)
         except ValueError as e:
             first = str(e).splitlines()[0] if str(e) else type(e).__name__
             raise CampaignError(f"{spec.source}: {run.cell}: controller: {first}") from None
+
+
+def _try_attach(attach: Attach, run: RunSpec) -> None:
+    """Build the controller of ``run`` on throw-away buses (the ICD bus or the car's)."""
+    if run.vehicle is None:
+        a, b = PairBus.pair("preflight")
+        try:
+            attach(b, run.controller_doc)
         finally:
             a.shutdown()
             b.shutdown()
+        return
+    profile = load_profile(run.vehicle)
+    channels, ctl_side = pair_channels(profile, ProfileCodec(profile), "preflight")
+    try:
+        close_pump(attach_vehicle(attach, ctl_side, run.controller_doc, run.vehicle))
+    finally:
+        channels.shutdown()
+        for bus in ctl_side.values():
+            bus.shutdown()
 
 
 #: Dask configuration of the local cluster. A run is CPU-bound pure Python in a worker's task

@@ -350,6 +350,7 @@ def _rerun_figure(row: dict[str, Any]) -> bytes | None:
         sample=int(row.get("sample") or 0),
         scenario_doc=json.loads(row["scenario_json"]),
         controller_doc=json.loads(row["controller_json"]),
+        vehicle=None if row.get("vehicle") in (None, "icd") else str(row["vehicle"]),
     )
     try:
         return _figure(run_in_process(run, str(row.get("controller") or "aebd")))

@@ -44,6 +44,7 @@ class RunSpec:
     sample: int
     scenario_doc: dict[str, Any]
     controller_doc: dict[str, Any]
+    vehicle: str | None = None  # a car profile (name or file); None: the ICD bus
 
     def scenario(self) -> Scenario:
         return parse_scenario(self.scenario_doc, self.scenario_doc.get("name", self.cell))
@@ -122,7 +123,10 @@ def expand(spec: CampaignSpec) -> list[RunSpec]:
                 except ScenarioError as e:
                     raise CampaignError(f"{spec.source}: {where}: {e}") from None
                 ctl = merged_config(spec.aebd, sc.aebd_config_doc())
-                key = json.dumps([label, params, seed], sort_keys=True)
+                ident: list[object] = [label, params, seed]
+                if spec.vehicle is not None:  # ICD runs keep the ids they always had
+                    ident.append(spec.vehicle)
+                key = json.dumps(ident, sort_keys=True)
                 run_id = hashlib.sha256(key.encode()).hexdigest()[:16]
                 if run_id in seen:
                     raise CampaignError(
@@ -143,6 +147,7 @@ def expand(spec: CampaignSpec) -> list[RunSpec]:
                         sample=sample,
                         scenario_doc=doc,
                         controller_doc=ctl,
+                        vehicle=spec.vehicle,
                     )
                 )
     return runs

@@ -5,6 +5,7 @@ name = "my_study"              # default: file stem
 description = "..."
 seed = 1                       # every run's seed derives from it (and the run's cell)
 controller = "aebd"            # hil_sim.controllers entry point, or "module:function"
+vehicle = "toyota_rav4_2017"   # optional car profile (name or file): its frames, channels, plant
 standard = "euro_ncap_ccr"     # optional built-in grid: euro_ncap_ccr | un_r152
 cells = ["CCRs", "CCRb 12 m -6 m/s2"]  # optional: only these grids or cells of the standard
 scenarios = ["paper_full"]     # optional base scenarios (built-in names or files)
@@ -49,6 +50,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
+from aebd.vehicles import ProfileError, load_profile
 from hil_sim.campaign.docs import check_path
 from hil_sim.campaign.standards import STANDARDS
 from hil_sim.toml_fields import ScenarioError, check_keys, read_num, read_str
@@ -119,6 +121,8 @@ class CampaignSpec:
     criteria: tuple[Criterion, ...]
     source: str = ""
     base_dir: str = "."
+    #: a car profile (its frames on its channels, the plant on its parameters); None: ICD bus
+    vehicle: str | None = None
 
 
 def _scalar(v: object, where: str) -> Scalar:
@@ -209,6 +213,7 @@ def parse_campaign(data: dict[str, Any], stem: str, base_dir: Path, source: str)
             "description",
             "seed",
             "controller",
+            "vehicle",
             "standard",
             "cells",
             "scenarios",
@@ -264,6 +269,7 @@ def parse_campaign(data: dict[str, Any], stem: str, base_dir: Path, source: str)
         if keys.count(k) > 1:
             raise ScenarioError(f"axis: key {k!r} appears twice")
     _check_report(data.get("report", {}), keys)
+    vehicle = _vehicle(data, base_dir)
     return CampaignSpec(
         name=read_str(data, "name", "", stem),
         description=read_str(data, "description", "", ""),
@@ -280,7 +286,23 @@ def parse_campaign(data: dict[str, Any], stem: str, base_dir: Path, source: str)
         criteria=tuple(_criterion(t, i) for i, t in enumerate(crit_raw)),
         source=source,
         base_dir=str(base_dir),
+        vehicle=vehicle,
     )
+
+
+def _vehicle(data: dict[str, Any], base_dir: Path) -> str | None:
+    """``vehicle``: a shipped car profile's name or a profile file (relative to the campaign
+    file); ``"icd"`` or absent: None (the ICD bus). A bad one: one line."""
+    name = read_str(data, "vehicle", "", "icd")
+    if name == "icd":
+        return None
+    if name.endswith(".toml") and not Path(name).is_absolute():
+        name = str(base_dir / name)
+    try:
+        load_profile(name)
+    except ProfileError as e:
+        raise ScenarioError(f"vehicle: {e.errors[0] if e.errors else e}") from None
+    return name
 
 
 def load_campaign(name_or_file: str) -> CampaignSpec:

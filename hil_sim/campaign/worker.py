@@ -20,6 +20,7 @@ import socket
 import tempfile
 import time
 import traceback
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
 from importlib.metadata import PackageNotFoundError, version
@@ -29,12 +30,16 @@ from typing import Any
 import numpy as np
 
 from aebd.codec import load_database
-from hil_sim.campaign.controller import load_controller
+from aebd.vehicles import VehicleProfile, load_profile
+from aebd.vehicles.codec import ProfileCodec
+from hil_sim.campaign.controller import Attach, attach_vehicle, close_pump, load_controller
 from hil_sim.campaign.runs import RunSpec, column
 from hil_sim.campaign.spec import Criterion
 from hil_sim.campaign.standards import STANDARDS, Standard, Verdict
+from hil_sim.car_channels import pair_channels
 from hil_sim.pairbus import PairBus
 from hil_sim.report import arrays
+from hil_sim.scenario import Scenario
 from hil_sim.session import RunResult, run_scenario
 
 KPH = 3.6
@@ -209,19 +214,15 @@ def quiet_logs() -> None:
 
 
 def run_in_process(run: RunSpec, controller: str, time_limit_s: float = math.inf) -> RunResult:
-    """The run itself (raises on failure; :func:`execute_run` turns that into a row)."""
+    """The run itself (raises on failure; :func:`execute_run` turns that into a row). With
+    ``run.vehicle`` (a car profile): one bus pair per channel role, the car's frames, the
+    plant on the car's parameters, and the plugin called with ``vehicle=``."""
     quiet_logs()
     attach = load_controller(controller)
     sc = run.scenario()
+    if run.vehicle is not None:
+        return _run_vehicle(run, attach, sc, time_limit_s)
     sim_bus, ctl_bus = PairBus.pair(f"run-{run.run_id}")
-    deadline = time.monotonic() + time_limit_s
-
-    def check_time(tick: int) -> None:
-        if tick % 256 == 0 and time.monotonic() > deadline:
-            raise RunTimeLimitError(
-                f"run exceeded its time limit of {time_limit_s:g} s at tick {tick}"
-            )
-
     try:
         pump = attach(ctl_bus, run.controller_doc)
         return run_scenario(
@@ -231,11 +232,55 @@ def run_in_process(run: RunSpec, controller: str, time_limit_s: float = math.inf
             bus_name="pair",
             db=load_database(),  # parsed once per process (load_database's cache)
             after_clock=pump,
-            progress=check_time,
+            progress=_time_check(time_limit_s),
         )
     finally:
         sim_bus.shutdown()
         ctl_bus.shutdown()
+
+
+@cache
+def _profile(name: str) -> VehicleProfile:
+    return load_profile(name)
+
+
+def _time_check(time_limit_s: float) -> Callable[[int], None]:
+    deadline = time.monotonic() + time_limit_s
+
+    def check_time(tick: int) -> None:
+        if tick % 256 == 0 and time.monotonic() > deadline:
+            raise RunTimeLimitError(
+                f"run exceeded its time limit of {time_limit_s:g} s at tick {tick}"
+            )
+
+    return check_time
+
+
+def _run_vehicle(run: RunSpec, attach: Attach, sc: Scenario, time_limit_s: float) -> RunResult:
+    assert run.vehicle is not None
+    profile = _profile(run.vehicle)
+    codec = ProfileCodec(profile)
+    channels, ctl_side = pair_channels(profile, codec, f"run-{run.run_id}")
+    pump: Callable[[], None] | None = None
+    try:
+        pump = attach_vehicle(attach, ctl_side, run.controller_doc, run.vehicle)
+        return run_scenario(
+            sc,
+            channels,
+            "lockstep",
+            bus_name="pair:" + ",".join(profile.channels),
+            db=load_database(),
+            after_clock=pump,
+            progress=_time_check(time_limit_s),
+            vehicle=profile,
+            codec=codec,
+        )
+    finally:
+        if pump is not None:
+            close_pump(pump)
+        channels.shutdown()
+        for bus in ctl_side.values():
+            bus.shutdown()
 
 
 def identity_columns(run: RunSpec, controller: str) -> dict[str, Any]:
@@ -252,6 +297,7 @@ def identity_columns(run: RunSpec, controller: str) -> dict[str, Any]:
         "scenario_json": json.dumps(run.scenario_doc, sort_keys=True),
         "controller_json": json.dumps(run.controller_doc, sort_keys=True),
         "controller": controller,
+        "vehicle": run.vehicle or "icd",
     }
 
 

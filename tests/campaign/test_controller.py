@@ -15,6 +15,7 @@ from hil_sim.campaign.worker import execute_run, run_in_process
 from hil_sim.scenario import load_scenario
 from tests.campaign.conftest import ROOT
 from tests.closed_loop.harness import run_in_process as harness_run
+from tests.closed_loop.harness import run_vehicle_in_process as harness_vehicle_run
 from tests.test_layering import CONTROLLER, _loaded_at_run_time, _modules
 
 
@@ -62,7 +63,9 @@ def test_the_controller_is_loaded_only_when_a_run_starts() -> None:
     assert json.loads(out.stdout) == [False, True]
 
 
-def _run_spec(name: str, controller_doc: dict[str, object] | None = None) -> RunSpec:
+def _run_spec(
+    name: str, controller_doc: dict[str, object] | None = None, vehicle: str | None = None
+) -> RunSpec:
     from hil_sim.campaign.docs import scenario_doc
 
     label, doc = scenario_doc(name)
@@ -79,6 +82,7 @@ def _run_spec(name: str, controller_doc: dict[str, object] | None = None) -> Run
         0,
         doc,
         controller_doc or load_scenario(name).aebd_config_doc(),
+        vehicle,
     )
 
 
@@ -87,6 +91,38 @@ def test_the_plugin_gives_the_harness_commands_bit_for_bit() -> None:
     ref = harness_run("paper_partial")
     assert ours.log.cmd_hex == ref.log.cmd_hex
     assert ours.report["brake_cmd_sha256"] == ref.report["brake_cmd_sha256"]
+
+
+def test_on_a_car_profile_the_plugin_gives_the_harness_commands_bit_for_bit() -> None:
+    """The profile-aware plugin: the car's stages on its two channels, as the harness (and
+    ``aebd run --vehicle``) builds them; the row says which car."""
+    ours = run_in_process(_run_spec("paper_partial", vehicle="toyota_rav4_2017"), "aebd")
+    ref = harness_vehicle_run("paper_partial", "toyota_rav4_2017")
+    assert ours.report["state_sequence"] == ref.report["state_sequence"]
+    assert any("PARTIAL" in state for _, state in ours.report["state_sequence"])
+    assert ours.log.cmd_hex == ref.log.cmd_hex and ours.log.cmd_hex
+    icd = run_in_process(_run_spec("paper_partial"), "aebd")
+    assert icd.log.cmd_hex != ours.log.cmd_hex  # the car's own command frames, not the ICD's
+    row = execute_run(
+        _run_spec("paper_partial", vehicle="toyota_rav4_2017"), "aebd", (), 60.0, "none"
+    ).row
+    assert row["status"] == "ok" and row["vehicle"] == "toyota_rav4_2017"
+
+
+def test_the_plugin_refuses_a_wrong_set_of_channels_in_one_line() -> None:
+    from aebd.runtime.inprocess import attach
+    from hil_sim.pairbus import PairBus
+
+    a, b = PairBus.pair("x")
+    try:
+        with pytest.raises(ValueError, match=r"needs one bus per channel role") as info:
+            attach(b, {}, vehicle="toyota_rav4_2017")
+        assert "\n" not in str(info.value)
+        with pytest.raises(ValueError, match="no such vehicle profile"):
+            attach(b, {}, vehicle="no_such_car")
+    finally:
+        a.shutdown()
+        b.shutdown()
 
 
 def test_a_run_that_raises_is_a_row_with_its_traceback() -> None:

@@ -22,6 +22,10 @@ from tests.campaign.conftest import TINY, run_campaign_cli, write_campaign
         ('standard = "un_r152"\ncells = ["CCRs"]\n', "cells: 'CCRs' is not a grid or cell"),
         ('scenarios = ["no_such_scenario"]\n', "scenarios: no_such_scenario: unknown scenario"),
         (
+            'vehicle = "no_such_car"\nscenarios = ["paper_full"]\n',
+            "vehicle: no_such_car: no such vehicle profile",
+        ),
+        (
             'scenarios = ["paper_full"]\n[[axis]]\nkey = "road..friction"\nvalues = [1]\n',
             "axis[0].key: road..friction: not a key path",
         ),

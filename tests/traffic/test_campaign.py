@@ -19,18 +19,31 @@ from tests.traffic.sumo_required import needs_sumo
 pytestmark = [needs_sumo, pytest.mark.slow]  # closed loop with aebd in process
 
 
-def test_the_shipped_campaign_is_twenty_seeds_of_half_an_hour() -> None:
-    spec = load_campaign("traffic_highway")
+CAMPAIGNS = ["traffic_highway", "traffic_highway_toyota"]
+
+
+@pytest.mark.parametrize("name", CAMPAIGNS)
+def test_the_shipped_campaign_is_twenty_seeds_of_half_an_hour(name: str) -> None:
+    spec = load_campaign(name)
     runs = expand(spec)
     assert len(runs) == 20
+    assert {r.vehicle for r in runs} == {None if name == "traffic_highway" else "toyota_rav4_2017"}
     seeds = {r.scenario_doc["traffic"]["seed"] for r in runs}
     assert len(seeds) == 20 and seeds == {r.seed for r in runs}
     hours = sum(r.scenario().duration_s for r in runs) / 3600.0
     assert hours == pytest.approx(10.0)
 
 
-def test_a_short_traffic_run_through_the_worker_has_the_traffic_columns() -> None:
-    spec = load_campaign("traffic_highway")
+def test_both_profiles_drive_the_same_traffic() -> None:
+    """The Toyota campaign is the ICD one on the car: the same seeds, the same scenarios."""
+    icd, car = (expand(load_campaign(n)) for n in CAMPAIGNS)
+    assert [r.scenario_doc for r in icd] == [r.scenario_doc for r in car]
+    assert {r.run_id for r in icd}.isdisjoint(r.run_id for r in car)
+
+
+@pytest.mark.parametrize("name", CAMPAIGNS)
+def test_a_short_traffic_run_through_the_worker_has_the_traffic_columns(name: str) -> None:
+    spec = load_campaign(name)
     run = expand(spec)[0]
     short = with_overrides(
         run.scenario_doc,
@@ -47,6 +60,7 @@ def test_a_short_traffic_run_through_the_worker_has_the_traffic_columns() -> Non
     out = execute_run(run, "aebd", spec.criteria, 600.0, "none")
     row = out.row
     assert row["status"] == "ok", row.get("traceback")
+    assert row["vehicle"] == (spec.vehicle or "icd")
     assert row["traffic_distance_km"] > 0.5
     assert row["emergencies"] == 1 and row["emergencies_avoided"] == 1
     assert row["emergencies_braked"] == 1  # the cut-in 20 m ahead at 30 km/h less
