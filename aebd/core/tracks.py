@@ -18,7 +18,10 @@ The rules, their reasons and every parameter's default are in ``docs/tracks.md``
    or it sat squarely in the path (``stationary_half_width_m``) for
    ``stationary_confirm_s`` and is nearer than ``stationary_max_range_m``. Overhead signs
    and bridges leave the radar's beam before they come that near, which is why they are
-   never selected; roadside objects are outside the corridor.
+   never selected; roadside objects are outside the corridor. "Squarely in the path" holds
+   for the paths of both the slow and a quick yaw filter (``yaw_fast_time_constant_s``):
+   a car parked at a curve's entrance, dead ahead while the ego is on the straight, leaves
+   the quick path as the ego turns in.
 5. The lead is the nearest eligible track; the current lead is kept unless another is
    nearer by more than ``handover_margin_m``. When the lead's track misses a scan, the lead
    coasts on the filter's prediction for at most ``max_coast_s`` (unless another eligible
@@ -113,6 +116,11 @@ class TrackSelectorParams:
     stationary_confirm_s: float = 1.0
     #: ... and be nearer than this (m): overhead structures have left the beam by then
     stationary_max_range_m: float = 60.0
+    #: ... and of that second, this long nearer than stationary_max_range_m (s): far ahead,
+    #: "in the path" says only that the ego would get there if the road stayed straight.
+    #: Off by default: 0.6 s removes the R 300 m curve-entrance case at 100 km/h and costs
+    #: the stopped car in the lane at that speed (docs/tracks.md, rule 4)
+    stationary_near_confirm_s: float = 0.0
     #: another track must be nearer than the current lead by this much to take over (m)
     handover_margin_m: float = 3.0
     #: the lead coasts on the filter prediction for at most this long without a report (s)
@@ -122,6 +130,9 @@ class TrackSelectorParams:
     same_object_speed_mps: float = 1.0
     #: time constant of the yaw-rate low-pass for the path curvature (s)
     yaw_time_constant_s: float = 2.0
+    #: ... and of the quick one a stationary object must also be squarely in the path of
+    #: (s): a turn-in at a curve's entrance moves the path within it (docs/tracks.md rule 4)
+    yaw_fast_time_constant_s: float = 0.1
     #: yaw rates within this band are no turn (sensor bias and resolution, rad/s)
     yaw_deadband_radps: float = 0.01
     #: the ego speed used for the curvature is at least this (m/s)
@@ -148,6 +159,7 @@ class TrackSelectorParams:
             "same_object_gap_m",
             "same_object_speed_mps",
             "yaw_time_constant_s",
+            "yaw_fast_time_constant_s",
             "min_curvature_speed_mps",
             "max_path_offset_m",
             "accel_init_span_s",
@@ -156,7 +168,12 @@ class TrackSelectorParams:
             value = getattr(self, name)
             if not (_isfinite(value) and value > 0.0):
                 raise ValueError(f"tracks.{name} must be finite and > 0, got {value!r}")
-        for name in ("min_range_m", "stationary_confirm_s", "handover_margin_m"):
+        for name in (
+            "min_range_m",
+            "stationary_confirm_s",
+            "stationary_near_confirm_s",
+            "handover_margin_m",
+        ):
             value = getattr(self, name)
             if not (_isfinite(value) and value >= 0.0):
                 raise ValueError(f"tracks.{name} must be finite and >= 0, got {value!r}")
@@ -177,9 +194,10 @@ class TrackMemory:
     """What the selector remembers of one slot since its track began.
 
     ``in_path_since_s`` is when the track last entered the stationary (squarely in path)
-    band, NaN while outside it. ``anchor_*`` and ``mid_*`` are two older samples of the
-    relative speed (the anchor one to two ``accel_init_span_s`` old once the track is that
-    old), for the track's own acceleration at a hand-over.
+    band, NaN while outside it; ``near_since_s`` the same, counted only while the track is
+    also nearer than ``stationary_max_range_m``. ``anchor_*`` and ``mid_*`` are two older
+    samples of the relative speed (the anchor one to two ``accel_init_span_s`` old once the
+    track is that old), for the track's own acceleration at a hand-over.
     """
 
     track_id: int
@@ -190,6 +208,7 @@ class TrackMemory:
     lat_dist_m: float
     rel_speed_mps: float
     in_path_since_s: float
+    near_since_s: float
     anchor_t_s: float
     anchor_rel_speed_mps: float
     mid_t_s: float
@@ -205,6 +224,7 @@ class TrackMemory:
         lat_dist_m: float,
         rel_speed_mps: float,
         in_path_since_s: float,
+        near_since_s: float,
         anchor_t_s: float,
         anchor_rel_speed_mps: float,
         mid_t_s: float,
@@ -218,6 +238,7 @@ class TrackMemory:
         object.__setattr__(self, "lat_dist_m", lat_dist_m)
         object.__setattr__(self, "rel_speed_mps", rel_speed_mps)
         object.__setattr__(self, "in_path_since_s", in_path_since_s)
+        object.__setattr__(self, "near_since_s", near_since_s)
         object.__setattr__(self, "anchor_t_s", anchor_t_s)
         object.__setattr__(self, "anchor_rel_speed_mps", anchor_rel_speed_mps)
         object.__setattr__(self, "mid_t_s", mid_t_s)
@@ -231,7 +252,8 @@ class TrackSelectorState:
     ``lead_id`` is :data:`NO_TRACK` without a lead; ``lead_t_s`` is the time of the lead's
     last report; ``lead_filter`` outlives a lost lead by ``track_timeout_s`` (to recognise
     the object in another slot); ``lead_changes`` counts hand-overs to a different object
-    (id swaps of one object are not counted); ``yaw_f_radps`` is the low-passed yaw rate.
+    (id swaps of one object are not counted); ``yaw_f_radps`` is the low-passed yaw rate,
+    ``yaw_fast_radps`` the quickly low-passed one (stationary objects, rule 4).
     """
 
     memories: tuple[TrackMemory, ...] = ()
@@ -241,6 +263,7 @@ class TrackSelectorState:
     lead_changes: int = 0
     yaw_f_radps: float = 0.0
     t_s: float = _NAN
+    yaw_fast_radps: float = 0.0
 
     def __init__(
         self,
@@ -251,6 +274,7 @@ class TrackSelectorState:
         lead_changes: int = 0,
         yaw_f_radps: float = 0.0,
         t_s: float = _NAN,
+        yaw_fast_radps: float = 0.0,
     ) -> None:
         object.__setattr__(self, "memories", memories)
         object.__setattr__(self, "lead_id", lead_id)
@@ -259,6 +283,7 @@ class TrackSelectorState:
         object.__setattr__(self, "lead_changes", lead_changes)
         object.__setattr__(self, "yaw_f_radps", yaw_f_radps)
         object.__setattr__(self, "t_s", t_s)
+        object.__setattr__(self, "yaw_fast_radps", yaw_fast_radps)
 
 
 INITIAL_SELECTOR_STATE: Final = TrackSelectorState()
@@ -337,18 +362,19 @@ def path_curvature_pm(
 
 
 def _filtered_yaw(
-    params: TrackSelectorParams,
-    state: TrackSelectorState,
+    time_constant_s: float,
+    previous_radps: float,
+    previous_t_s: float,
     yaw_rate_radps: float | None,
     now_s: float,
 ) -> float:
     if yaw_rate_radps is None or not _isfinite(yaw_rate_radps):
         return 0.0  # no (usable) yaw rate: straight path
-    dt = now_s - state.t_s
+    dt = now_s - previous_t_s
     if not (dt > 0.0 and dt < 1.0):  # first scan, clock jump or a long pause: restart
         return yaw_rate_radps
-    alpha = 1.0 - _exp(-dt / params.yaw_time_constant_s)
-    return state.yaw_f_radps + alpha * (yaw_rate_radps - state.yaw_f_radps)
+    alpha = 1.0 - _exp(-dt / time_constant_s)
+    return previous_radps + alpha * (yaw_rate_radps - previous_radps)
 
 
 def _remember(
@@ -357,12 +383,16 @@ def _remember(
     tr: RadarTrack,
     ego_speed_mps: float,
     curvature_pm: float,
+    fast_curvature_pm: float,
     now_s: float,
 ) -> TrackMemory:
     ground = ego_speed_mps + tr.rel_speed_mps
     moving = ground > params.moving_speed_mps or ground < -params.moving_speed_mps
+    half = params.stationary_half_width_m
     dy = tr.lat_dist_m - path_offset_m(params, curvature_pm, tr.long_dist_m)
-    square = -params.stationary_half_width_m <= dy <= params.stationary_half_width_m
+    dy_fast = tr.lat_dist_m - path_offset_m(params, fast_curvature_pm, tr.long_dist_m)
+    square = -half <= dy <= half and -half <= dy_fast <= half
+    near = square and tr.long_dist_m <= params.stationary_max_range_m
     if old is None or tr.new_track:
         return TrackMemory(
             tr.track_id,
@@ -373,6 +403,7 @@ def _remember(
             tr.lat_dist_m,
             tr.rel_speed_mps,
             now_s if square else _NAN,
+            now_s if near else _NAN,
             now_s,
             tr.rel_speed_mps,
             now_s,
@@ -383,6 +414,11 @@ def _remember(
         since = _NAN
     elif _isnan(since):  # just entered
         since = now_s
+    near_since = old.near_since_s
+    if not near:
+        near_since = _NAN
+    elif _isnan(near_since):
+        near_since = now_s
     anchor_t, anchor_v = old.anchor_t_s, old.anchor_rel_speed_mps
     mid_t, mid_v = old.mid_t_s, old.mid_rel_speed_mps
     if now_s - mid_t >= params.accel_init_span_s:  # the anchor stays 1-2 spans old
@@ -397,6 +433,7 @@ def _remember(
         tr.lat_dist_m,
         tr.rel_speed_mps,
         since,
+        near_since,
         anchor_t,
         anchor_v,
         mid_t,
@@ -433,10 +470,12 @@ def _eligible(
     if m.moving_hits >= params.moving_confirm_samples:
         return True
     since = m.in_path_since_s
+    near_since = m.near_since_s
     return (
         not _isnan(since)
+        and not _isnan(near_since)
         and now_s - since >= params.stationary_confirm_s - 1e-9
-        and x <= params.stationary_max_range_m
+        and now_s - near_since >= params.stationary_near_confirm_s - 1e-9
     )
 
 
@@ -471,8 +510,14 @@ def select_lead(
         return state, _no_lead(now_s, "bad_time")
     if not _isfinite(ego_speed_mps):
         return state, _no_lead(now_s, "bad_ego_speed")
-    yaw_f = _filtered_yaw(params, state, yaw_rate_radps, now_s)
+    yaw_f = _filtered_yaw(
+        params.yaw_time_constant_s, state.yaw_f_radps, state.t_s, yaw_rate_radps, now_s
+    )
+    yaw_q = _filtered_yaw(
+        params.yaw_fast_time_constant_s, state.yaw_fast_radps, state.t_s, yaw_rate_radps, now_s
+    )
     kappa = path_curvature_pm(params, yaw_f, ego_speed_mps)
+    kappa_q = path_curvature_pm(params, yaw_q, ego_speed_mps)
 
     old: dict[int, TrackMemory] = {m.track_id: m for m in state.memories}
     new: dict[int, TrackMemory] = {}
@@ -483,7 +528,9 @@ def select_lead(
             _isfinite(tr.long_dist_m) and _isfinite(tr.lat_dist_m) and _isfinite(tr.rel_speed_mps)
         ):
             continue
-        new[tr.track_id] = _remember(params, old.get(tr.track_id), tr, ego_speed_mps, kappa, now_s)
+        new[tr.track_id] = _remember(
+            params, old.get(tr.track_id), tr, ego_speed_mps, kappa, kappa_q, now_s
+        )
     reported = set(new)
     for tid, m in old.items():  # slots not reported in this scan: kept for a while
         if tid not in reported and now_s - m.last_t_s <= params.track_timeout_s:
@@ -533,7 +580,7 @@ def select_lead(
         pred = predict_to(fp, filt, now_s)
         if best is None or best.long_dist_m > pred.gap_m - params.handover_margin_m:
             out = TrackSelectorState(
-                memories, lead_id, state.lead_t_s, filt, state.lead_changes, yaw_f, now_s
+                memories, lead_id, state.lead_t_s, filt, state.lead_changes, yaw_f, now_s, yaw_q
             )
             offset = path_offset_m(params, kappa, pred.gap_m)
             return out, LeadSelection(
@@ -558,6 +605,7 @@ def select_lead(
             state.lead_changes,
             yaw_f,
             now_s,
+            yaw_q,
         )
         return out, _no_lead(now_s, "no_lead")
 
@@ -573,7 +621,7 @@ def select_lead(
         filt = init_filter(fp, now_s, best.long_dist_m, best.rel_speed_mps, a0, a_std)
         reason = "new_lead"
         changes += 1
-    out = TrackSelectorState(memories, best.track_id, now_s, filt, changes, yaw_f, now_s)
+    out = TrackSelectorState(memories, best.track_id, now_s, filt, changes, yaw_f, now_s, yaw_q)
     offset = path_offset_m(params, kappa, best.long_dist_m)
     return out, LeadSelection(
         True,

@@ -101,15 +101,77 @@ def test_stationary_roadside_objects_are_never_the_lead(y_m: float, x_m: float) 
 
 
 def test_stationary_car_in_the_path_is_selected_after_the_in_path_persistence() -> None:
+    """In the path from far off: taken as it comes within the stationary range (to the
+    scan; stationary_near_confirm_s is 0 by default)."""
     car = Obj(1, 150.0, 0.1, 0.0)
     w = World(20.0, [car])
     log = w.run(6.0)
     t_sel = first_time(log, 1)
     assert t_sel is not None
     gap_at_selection = 150.0 - 20.0 * t_sel
-    assert gap_at_selection <= P.stationary_max_range_m + 1e-6
-    assert gap_at_selection > P.stationary_max_range_m - 20.0 * SCAN_S - 1e-6
+    near = P.stationary_max_range_m - 20.0 * P.stationary_near_confirm_s
+    assert gap_at_selection <= near + 1e-6
+    assert gap_at_selection > near - 20.0 * SCAN_S - 1e-6
     assert all(s.track_id == 1 for t, s in log if t >= t_sel and 150.0 - 20.0 * t > 1.0)
+
+
+NEAR_DWELL = TrackSelectorParams(stationary_near_confirm_s=0.6)
+
+
+@pytest.mark.parametrize(
+    ("radius_m", "params"), [(500.0, P), (1000.0, P), (300.0, NEAR_DWELL), (500.0, NEAR_DWELL)]
+)
+def test_a_parked_car_dead_ahead_at_a_curves_entrance_is_not_the_lead(
+    radius_m: float, params: TrackSelectorParams
+) -> None:
+    """NHTSA's classic: a car on the shoulder just inside a curve lies dead ahead of the ego
+    while it is still on the straight. The ego turns in when the car is ``sqrt(2 R 3.65 m)``
+    ahead (its yaw rate steps to v / R; the car, fixed on the ground, drifts right at
+    ``yaw x`` in the radar's frame). Before the quick yaw filter: taken at 60 m (it had been
+    in the path for seconds), kept by the slow filter's lag and braked for (tests/traffic).
+    At R 300 m the turn-in comes only 47 m before the car: the default takes it on the
+    straight (a stopped car in the lane is the same there), the in-range dwell does not."""
+    v = 27.8
+    turn_in_m = math.sqrt(2.0 * radius_m * 3.65)
+    car = Obj(1, 150.0, 0.0, 0.0)
+    w = World(v, [car], params=params)
+
+    def turn(world: World) -> None:
+        if car.x_m <= turn_in_m:
+            world.yaw_rate_radps = v / radius_m
+            car.lat_speed_mps = -world.yaw_rate_radps * car.x_m
+
+    log = w.run((150.0 - 5.0) / v, turn)
+    assert 1 not in ids(log)
+    # the same car with the road going on straight is braked for
+    straight = World(v, [Obj(1, 150.0, 0.0, 0.0)], params=params)
+    assert 1 in ids(straight.run((150.0 - 5.0) / v))
+
+
+def test_without_the_in_range_dwell_the_r300_entrance_is_taken_on_the_straight() -> None:
+    """The default's known limit (docs/tracks.md): the car is dead ahead inside 60 m for
+    13 m of straight before the turn-in, which no yaw rate can show."""
+    v = 27.8
+    turn_in_m = math.sqrt(2.0 * 300.0 * 3.65)
+    car = Obj(1, 150.0, 0.0, 0.0)
+    w = World(v, [car])
+
+    def turn(world: World) -> None:
+        if car.x_m <= turn_in_m:
+            world.yaw_rate_radps = v / 300.0
+            car.lat_speed_mps = -world.yaw_rate_radps * car.x_m
+
+    t_sel = first_time(w.run((150.0 - 5.0) / v, turn), 1)
+    assert t_sel is not None and 150.0 - v * t_sel > turn_in_m
+
+
+def test_the_in_range_dwell_takes_a_stationary_car_that_much_nearer() -> None:
+    car = Obj(1, 150.0, 0.1, 0.0)
+    log = World(20.0, [car], params=NEAR_DWELL).run(6.0)
+    t_sel = first_time(log, 1)
+    assert t_sel is not None
+    near = P.stationary_max_range_m - 20.0 * NEAR_DWELL.stationary_near_confirm_s
+    assert near - 20.0 * SCAN_S - 1e-6 < 150.0 - 20.0 * t_sel <= near + 1e-6
 
 
 def test_a_stationary_car_must_sit_in_the_path_long_enough() -> None:

@@ -31,8 +31,8 @@ SPEED_MPS = 100.0 / 3.6
 
 #: (scenario id, profile) -> what aebd does there (a strict xfail)
 KNOWN: dict[tuple[str, str], str] = {
-    ("entry-R300", TOYOTA): "partial braking for the parked car dead ahead before the curve",
-    ("entry-R500", TOYOTA): "partial braking for the parked car dead ahead before the curve",
+    ("entry-R300", TOYOTA): "partial braking for the parked car dead ahead on the straight, "
+    "47-60 m before it (docs/tracks.md rule 4: tracks.stationary_near_confirm_s)",
 }
 
 
