@@ -116,6 +116,7 @@ MODULES: tuple[str, ...] = (
     "hil_sim.sensors.tracks",
     "hil_sim.simulation",
     "hil_sim.trace",
+    "hil_sim.traffic.ego_driver",
 )
 
 #: mypyc's shared library for the group: ``aebd/_native__mypyc.<abi>.so``.

@@ -56,23 +56,36 @@ def idm_accel_mps2(v_mps: float, v0_mps: float, lead: LeadSeen) -> float:
 
 
 class FollowingDriver:
-    """Stateful only in when aebd last braked and whether the driver is distracted."""
+    """Stateful only in when aebd last braked and whether the driver is distracted (and a
+    memo of the resistances' feed-forward by speed to 0.1 m/s and grade: every tick asks,
+    and the shared cache would hash the whole VehicleParams each time)."""
 
     def __init__(self, params: DriverParams, vehicle: VehicleParams) -> None:
         self.params = params
         self.vehicle = vehicle
         self.last_request_s = -math.inf
         self.distracted_until_s = -math.inf
+        self._gain = vehicle.mass_kg * vehicle.rolling_radius_m
+        self._brake_per_mpa = 4.0 * vehicle.brake_torque_nm_per_mpa
+        self._feedforward: dict[tuple[float, float], float] = {}
+
+    def _feedforward_nm(self, speed_mps: float, grade_pct: float) -> float:
+        key = (round(speed_mps, 1), grade_pct)
+        torque = self._feedforward.get(key)
+        if torque is None:
+            if len(self._feedforward) > 4096:
+                self._feedforward.clear()
+            torque = self._feedforward[key] = _feedforward_nm(key[0], self.vehicle, grade_pct)
+        return torque
 
     def distract(self, t_s: float) -> None:
         """From ``t_s`` until aebd brakes, ``DISTRACTED_S`` at most."""
         self.distracted_until_s = t_s + DISTRACTED_S
 
     def step(self, state: DriverState, inputs: DriverInputs, lead: LeadSeen) -> DriverState:
-        veh = self.vehicle
         t = inputs.t_s
         v = inputs.speed_mps
-        limit = torque_limit_nm(v, self.params, veh)
+        limit = torque_limit_nm(v, self.params, self.vehicle)
         if inputs.brake_request_active:
             self.last_request_s = t
             self.distracted_until_s = -math.inf
@@ -81,14 +94,14 @@ class FollowingDriver:
         if t < self.distracted_until_s:
             return self._state(state, min(state.drive_torque_nm, limit), limit, 0.0)
         a = idm_accel_mps2(v, self.params.set_speed_mps, lead)
-        gain = veh.mass_kg * veh.rolling_radius_m
-        torque = _feedforward_nm(round(v, 1), veh, inputs.road_grade_pct) + gain * a
+        gain = self._gain
+        torque = self._feedforward_nm(v, inputs.road_grade_pct) + gain * a
         brake_mpa = 0.0
         if torque < 0.0:
             torque = 0.0
             if a < COAST_MPS2:
                 decel = min(-a, DRIVER_MAX_DECEL_MPS2)
-                brake_mpa = decel * gain / (4.0 * veh.brake_torque_nm_per_mpa)
+                brake_mpa = decel * gain / self._brake_per_mpa
         return self._state(state, min(torque, limit), limit, brake_mpa)
 
     def _state(
