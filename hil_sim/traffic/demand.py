@@ -7,6 +7,12 @@ differ (``speedFactor`` normal around 1, ``sigma`` 0.5: SUMO's Krauss driver daw
 that lanes change and gaps open and close. The ego's type and route are defined here too
 (hil_sim adds the ego itself; its decel is what the others assume of it when they keep
 their gaps, not what it does: hil_sim moves it).
+
+SUMO's drivers decide (car following, lane changes) every ``DRIVER_ACTION_STEP_S`` (SUMO's
+``actionStepLength``: a reaction interval), while every vehicle still moves every step
+(10 ms); the ego and any vehicle an event or a placement takes over act every step
+(:meth:`hil_sim.traffic.world.World.take_over`). Deciding every 10 ms cost SUMO twice the
+CPU for no visible difference (docs/performance.md).
 """
 
 from __future__ import annotations
@@ -18,16 +24,19 @@ from hil_sim.traffic.networks import Layout
 from hil_sim.traffic.spec import TrafficSpec
 
 EGO_TYPE = "ego"
+#: how often SUMO's own drivers decide (s); a multiple of any step a scenario may use
+DRIVER_ACTION_STEP_S = 0.1
 EGO_ROUTE = "ego_route"
 #: laps a ring route repeats: more than any run drives
 RING_REPEAT = 400
 
 _TYPES = """  <vType id="car" vClass="passenger" length="4.6" width="1.8" minGap="2.5" accel="2.6"
     decel="4.5" emergencyDecel="9.0" sigma="0.5" tau="1.2" maxSpeed="50"
-    speedFactor="normc(1.0,0.1,0.75,1.25)" lcStrategic="1" lcSpeedGain="1" lcCooperative="1"/>
+    speedFactor="normc(1.0,0.1,0.75,1.25)" lcStrategic="1" lcSpeedGain="1" lcCooperative="1"
+    actionStepLength="{action}"/>
   <vType id="truck" vClass="truck" length="12.0" width="2.5" minGap="3.0" accel="1.2"
     decel="4.0" emergencyDecel="7.0" sigma="0.3" tau="1.5" maxSpeed="25"
-    speedFactor="normc(1.0,0.05,0.9,1.1)"/>
+    speedFactor="normc(1.0,0.05,0.9,1.1)" actionStepLength="{action}"/>
   <vType id="ego" vClass="passenger" length="4.8" width="1.85" minGap="0" accel="4"
     decel="4.5" emergencyDecel="9" sigma="0" maxSpeed="70" color="1,0,0"/>
   <vTypeDistribution id="mix" vTypes="car truck" probabilities="{car} {truck}"/>
@@ -36,7 +45,11 @@ _TYPES = """  <vType id="car" vClass="passenger" length="4.6" width="1.8" minGap
 
 def routes_xml(spec: TrafficSpec, lay: Layout) -> str:
     s = spec
-    types = _TYPES.format(car=1.0 - s.truck_share, truck=s.truck_share)
+    types = _TYPES.format(
+        car=1.0 - s.truck_share,
+        truck=s.truck_share,
+        action=DRIVER_ACTION_STEP_S,
+    )
     repeat = f' repeat="{RING_REPEAT}"' if lay.ring else ""
     lines = ["<routes>", types.rstrip("\n")]
     lines.append(f'  <route id="{EGO_ROUTE}" edges="{" ".join(lay.ego_route)}"{repeat}/>')

@@ -125,6 +125,7 @@ class World:
         self.ego_speed_mps = 0.0
         self._lengths: dict[str, tuple[float, float]] = {}
         self._held: dict[str, float] = {}  # vehicle -> speed it is held at (speed mode 0)
+        self._taken: set[str] = set()  # vehicles acting every step (take_over)
         self.ego_lane_id = ""
         self._n_routes = 0
         self._heading_rad = 0.0
@@ -281,8 +282,16 @@ class World:
 
     # -- what events do --------------------------------------------------------------------
 
+    def take_over(self, vid: str) -> None:
+        """``vid`` acts every step from now on (SUMO's drivers decide every
+        ``DRIVER_ACTION_STEP_S``): what an event or a placement commands happens at once."""
+        if vid not in self._taken:
+            self._taken.add(vid)
+            ls.vehicle.setActionStepLength(vid, self.step_s, True)
+
     def hold_speed(self, vid: str, speed_mps: float | None) -> None:
         """Drive ``vid`` at this speed from now on, whatever is ahead (None: SUMO's again)."""
+        self.take_over(vid)
         if speed_mps is None:
             self._held.pop(vid, None)
             if vid in ls.vehicle.getIDList():
@@ -295,12 +304,15 @@ class World:
 
     def set_speed(self, vid: str, speed_mps: float) -> None:
         """Keep ``vid`` at this speed as long as it is safe (its driver's speed mode)."""
+        self.take_over(vid)
         ls.vehicle.setSpeed(vid, speed_mps)
 
     def keep_lane(self, vid: str) -> None:
+        self.take_over(vid)
         ls.vehicle.setLaneChangeMode(vid, 0)
 
     def change_lane(self, vid: str, lane: int) -> None:
+        self.take_over(vid)
         ls.vehicle.setLaneChangeMode(vid, 0)
         ls.vehicle.changeLane(vid, lane, 30.0)
 

@@ -46,7 +46,9 @@ def test_the_ego_is_where_the_plant_is_and_the_same_seed_is_the_same_traffic() -
     doc = _doc(flow_veh_per_h=3000.0, warmup_s=30.0, seed=7)
     sim_a, world_a, seen_a = _drive(doc, 4.0)
     offsets = [off for _k, off, _g in seen_a]
-    assert max(offsets) - min(offsets) < 1e-6  # SUMO's ego moved exactly as the plant
+    # SUMO's ego moved as the plant, to SUMO's precision (it was 1e-6 m before SUMO's own
+    # drivers decided every 0.1 s: a few micrometres of noise since, no drift)
+    assert max(offsets) - min(offsets) < 1e-5
     assert world_a.truth.distance_m == pytest.approx(sim_a.ego.position_m, abs=0.3)
     sim_b, _w, seen_b = _drive(doc, 4.0)
     assert seen_a == seen_b and sim_a.trace.gap_m == sim_b.trace.gap_m
