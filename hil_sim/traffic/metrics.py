@@ -6,7 +6,12 @@ From the controller's AEB_STATUS (every 20 ms) and the run's truth
 - an **FCW** is a rising edge of AEB_STATUS.FCW, a **partial braking** an entry into
   PARTIAL_RECOVERY or PARTIAL_RELEASE from outside them, a **FULL** an entry into FULL;
 - each is **unprompted** when no object in the ego's lane had a true constant-acceleration
-  TTC under 3 s at any time in the second before it;
+  TTC under 3 s at any time in the second before it (issue 25's definition). The TTC is
+  the ego's true one, its braking by aebd included, so an early and successful reaction to
+  a real emergency (partial braking from TTC* 5 s, FULL as the lead's braking outgrows
+  partial braking) can keep it above 3 s and count unprompted: ``n_KIND_unprompted_calm``
+  counts the unprompted ones outside every injected emergency's window too (from the event
+  to ``EMERGENCY_WINDOW_S`` after it), and ``emergencies_json`` has the events' times;
 - an **injected emergency** (an event that distracts the ego's driver) is avoided when the
   run has no collision in the ``EMERGENCY_WINDOW_S`` after it; its impact speed otherwise;
   ``full_in_time``: FULL (or a collision-free stop by partial braking) within the window.
@@ -76,13 +81,20 @@ def traffic_metrics(
         "traffic_hours": round(sim.t_s / 3600.0, 5),
         "min_ttc_true_s": round(truth.min_ttc_s, 3) if math.isfinite(truth.min_ttc_s) else None,
     }
+
+    def in_emergency(t_s: float) -> bool:
+        return any(t <= t_s <= t + EMERGENCY_WINDOW_S for t in fired_s)
+
     for kind in KINDS:
         n = sum(1 for a in acts if a.kind == kind)
         u = sum(1 for a in acts if a.kind == kind and not a.prompted)
+        calm = sum(1 for a in acts if a.kind == kind and not a.prompted and not in_emergency(a.t_s))
         out[f"n_{kind}"] = n
         out[f"n_{kind}_unprompted"] = u
+        out[f"n_{kind}_unprompted_calm"] = calm
         out[f"{kind}_per_1000km"] = _per_1000km(n, km)
         out[f"{kind}_unprompted_per_1000km"] = _per_1000km(u, km)
+        out[f"{kind}_unprompted_calm_per_1000km"] = _per_1000km(calm, km)
     collision_s = sim.t_s if sim.collision else math.inf
     hit = [t for t in fired_s if t <= collision_s <= t + EMERGENCY_WINDOW_S]
     braked = [
@@ -91,6 +103,7 @@ def traffic_metrics(
         if any(a.kind in ("full", "partial") and t <= a.t_s <= t + EMERGENCY_WINDOW_S for a in acts)
     ]
     out["emergencies"] = len(fired_s)
+    out["emergencies_json"] = json.dumps([round(t, 3) for t in fired_s])
     out["emergencies_avoided"] = len(fired_s) - len(hit)
     out["emergencies_braked"] = len(braked)
     out["emergency_impact_speed_kph"] = round(sim.impact_speed_mps * 3.6, 3) if hit else 0.0

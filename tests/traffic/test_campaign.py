@@ -64,8 +64,10 @@ def test_a_short_traffic_run_through_the_worker_has_the_traffic_columns(name: st
     assert row["traffic_distance_km"] > 0.5
     assert row["emergencies"] == 1 and row["emergencies_avoided"] == 1
     assert row["emergencies_braked"] == 1  # the cut-in 20 m ahead at 30 km/h less
+    assert json.loads(row["emergencies_json"]) == [10.0]
     for kind in ("fcw", "partial", "full"):
         assert row[f"n_{kind}_unprompted"] <= row[f"n_{kind}"]
+        assert row[f"n_{kind}_unprompted_calm"] <= row[f"n_{kind}_unprompted"]
         assert row[f"{kind}_per_1000km"] == pytest.approx(
             1000.0 * row[f"n_{kind}"] / row["traffic_distance_km"], rel=1e-3
         )
