@@ -201,9 +201,12 @@ def _new_plan(
         max_rate,
     )
     cap = params.estimator.partial_max_decel_mps2
-    if cap > 0.0 and full_allowed:
+    if cap > 0.0 and full_allowed and inputs.rel_speed_mps <= 0.0:
         # A recovery that needs more than partial braking is an emergency (section 2.3:
-        # "the partial braking ... could not perform a rapid enough recovery").
+        # "the partial braking ... could not perform a rapid enough recovery"), where FULL
+        # can be: closing. Not closing (the relative speed positive, TTC* finite through the
+        # relative acceleration alone) is FULL's exit rule, so a FULL started there would end
+        # on the next cycle (docs/algorithm.md 10.7): the plan brakes instead.
         veh = params.vehicle
         p_end = plan.pressure.value(plan.pressure.duration_s)
         if veh.brake_torque_nm_per_mpa * p_end / (veh.mass_kg * veh.rolling_radius_m) > cap:
@@ -225,11 +228,9 @@ def _plan_start(
     ``j m r / (4 G)`` is the pressure rate of ``j`` m/s^3 on Table 1's car.
     """
     est = params.estimator
-    if est.rate_continuous_plans and st.state == FULL:
-        # FULL is a step, not a profile: extrapolating across it (a FULL of one cycle) would
-        # start at twice its pressure at thousands of MPa/s. Start from it, at rest.
-        p0, r0 = st.pressure_1_mpa, 0.0
-    elif est.rate_continuous_plans:
+    if est.rate_continuous_plans:
+        # FULL and STANDBY record the pressure the hydraulics build under their step
+        # command (:func:`_hydraulic_pressure`), so this is the actual pressure's too
         p0 = extrapolate(st.pressure_1_mpa, st.pressure_2_mpa)
         r0 = (st.pressure_1_mpa - st.pressure_2_mpa) / params.algorithm.control_period_s
     elif filtered:
@@ -477,6 +478,10 @@ def _step(
         elif st.fcw and now_s - st.fcw_since_s < alg.fcw_min_on_s - 0.5 * alg.control_period_s:
             fcw = True
             fcw_since = st.fcw_since_s
+    if params.estimator.rate_continuous_plans and (
+        k.state == FULL or (k.state == STANDBY and k.mode == AebMode.NONE)
+    ):
+        k.p_des = _hydraulic_pressure(params, st, k.p_cmd, now_s)
     mode = k.mode
     new = ControllerState(
         k.state,
@@ -504,6 +509,22 @@ def _step(
     )
     out = Outputs(k.p_cmd, mode != AebMode.NONE, mode, k.state, ttc_s, fcw, k.reason)
     return new, out
+
+
+def _hydraulic_pressure(
+    params: ControllerParams, st: ControllerState, command_mpa: float, now_s: float
+) -> float:
+    """The actual pressure under a step command (FULL's 12 MPa, STANDBY's 0) as the plans
+    model the brakes (first-order lag ``hydraulic_time_constant_s``), from the last cycle's
+    desired actual pressure: what a plan made next starts from, at its rate (docs/algorithm.md
+    10.7). Below 1 kPa of the command it is the command."""
+    p1 = st.pressure_1_mpa
+    dt = now_s - st.last_now_s
+    tau = params.algorithm.hydraulic_time_constant_s
+    if not (p1 == p1 and dt > 0.0 and tau > 0.0):
+        return command_mpa
+    p = command_mpa + (p1 - command_mpa) * math.exp(-dt / tau)
+    return command_mpa if abs(p - command_mpa) < 1e-3 else p
 
 
 def _drive_torque_rate(

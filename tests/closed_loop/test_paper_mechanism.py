@@ -14,6 +14,7 @@ jerk (the can-fail half of each test).
 from __future__ import annotations
 
 import functools
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -113,3 +114,37 @@ def test_full_starts_from_the_plan_that_asks_more_than_partial_braking() -> None
     assert recovery.size and full.size
     partial_s = float(t[full[0]] - t[recovery[0]])
     assert partial_s == pytest.approx(0.5, abs=CYCLE_S + 1e-9)
+
+
+def _full_runs_s(res: RunResult) -> list[tuple[float, float]]:
+    """(start, duration) of every run of FULL commands in the trace."""
+    a = arrays(res.sim.trace)
+    t, full = a["t_s"], a["mode"].astype(int) == int(AebMode.FULL)
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], full.astype(int), [0]))))
+    return [(float(t[i]), float(t[j - 1] - t[i]) + CYCLE_S) for i, j in pairwise(edges[:])][::2]
+
+
+def test_paper_full_brakes_partially_after_full_no_flicker() -> None:
+    """After the first FULL's release (the relative speed positive) the lead is still at
+    -7 m/s^2: partial braking, as the seed did, not FULL pulses of one cycle nor plans that
+    start from FULL's 12 MPa while the brakes hold a quarter of it (docs/algorithm.md 10.7)."""
+    res = run("paper_full")
+    runs = _full_runs_s(res)
+    assert len(runs) == 1 and runs[0][1] > 1.0, runs
+    a = arrays(res.sim.trace)
+    mode = a["mode"].astype(int)
+    starts = np.flatnonzero(
+        (mode == int(AebMode.RECOVERY)) & (np.roll(mode, 1) != int(AebMode.RECOVERY))
+    )
+    after = starts[a["t_s"][starts] > runs[0][0]]
+    assert after.size  # the recoveries after FULL
+    # a plan's first command never above the pressure the brakes have (rate-continuous)
+    assert (a["pressure_cmd_mpa"][after] <= a["pressure_mpa"][after] + 0.05).all()
+    # and they brake: at least the seed's peak after FULL
+    seed_res = run("paper_full", "paper")
+    seed_runs = _full_runs_s(seed_res)
+    assert len(seed_runs) == 1  # the seed's one FULL
+    seed = arrays(seed_res.sim.trace)
+    late = a["t_s"] > sum(runs[0])
+    seed_late = seed["t_s"] > sum(seed_runs[0])
+    assert a["pressure_cmd_mpa"][late].max() >= seed["pressure_cmd_mpa"][seed_late].max()
