@@ -12,8 +12,9 @@ So each zone also needs the **required deceleration** (the field's threat measur
 Brännström, Coelingh & Sjöberg 2010, "Model-based threat assessment for avoiding arbitrary
 vehicle collisions"): the constant ego deceleration that just avoids contact with a lead
 keeping its present acceleration until it stops, evaluated after a delay during which both
-keep their present motion (:func:`required_decel_mps2`). It is checked where a zone is
-entered, never to end one:
+keep their present motion (:func:`required_decel_mps2`); the lead's acceleration is its
+predicted one, a braking ramp in progress going on for as long again (the caller's,
+``machine._gate``). It is checked where a zone is entered, never to end one:
 
 - partial braking: ``required_decel(system_delay_s) >= partial_min_decel_mps2``;
 - FULL: ``required_decel(system_delay_s) >= full_min_decel_mps2``;
@@ -41,9 +42,9 @@ class ActivationParams:
     """``[activation]`` (docs/algorithm.md, "Activation"). Decelerations in m/s^2 (> 0 is
     braking), times in s."""
 
-    #: Off by default (docs/algorithm.md 11): as calibrated it delays the paper's own
-    #: emergency (paper_full) by seconds; opt in with ``enabled = true``.
-    enabled: bool = False
+    #: On by default (docs/algorithm.md 11), deciding on the lead's predicted motion;
+    #: ``false``: the zones start on TTC* alone (the seed's, ``profile = "paper"``).
+    enabled: bool = True
     system_delay_s: float = 0.3
     partial_min_decel_mps2: float = 2.5
     full_min_decel_mps2: float = 3.0

@@ -182,3 +182,17 @@ def braking_ramp_drop_mps2(accels_mps2: tuple[float, ...]) -> float:
     while i > 0 and accels_mps2[i - 1] >= accels_mps2[i]:
         i -= 1
     return accels_mps2[i] - accels_mps2[-1]
+
+
+def predicted_lead_accel_mps2(
+    history: LeadHistory, accel_now_mps2: float, accel_min_mps2: float
+) -> float:
+    """The lead acceleration a braking ramp in progress reaches if it goes on for as long
+    again (``fit_lead``'s ``braking_ramp`` bound): the newest sample minus
+    :func:`braking_ramp_drop_mps2`, not below ``accel_min_mps2``; ``accel_now_mps2`` when
+    the history is empty (the filtered path keeps none)."""
+    accels = history.accels_mps2
+    if not accels:
+        return accel_now_mps2
+    a = accels[-1] - braking_ramp_drop_mps2(accels)
+    return a if a > accel_min_mps2 else accel_min_mps2

@@ -13,7 +13,14 @@ from typing import Final
 
 from aebd.core.activation import OPEN, Gate, activation_gate
 from aebd.core.checks import fault_reason
-from aebd.core.lead import EMPTY_HISTORY, LeadExtrapolation, LeadHistory, add_sample, fit_lead
+from aebd.core.lead import (
+    EMPTY_HISTORY,
+    LeadExtrapolation,
+    LeadHistory,
+    add_sample,
+    fit_lead,
+    predicted_lead_accel_mps2,
+)
 from aebd.core.lead_estimator import NO_ESTIMATE, LeadEstimate, estimate_lead, track_ego
 from aebd.core.params import ControllerParams
 from aebd.core.profiles import Cubic, extrapolate, release_profile
@@ -415,17 +422,6 @@ def _step(
                 params.estimator, st.estimate, now_s, inputs.ego_speed_mps, inputs.ego_accel_mps2
             )
         ttc_s = _ttc_now(params, inputs)
-        if params.activation.enabled:
-            gate = activation_gate(
-                params.activation,
-                inputs.lead_valid,
-                inputs.gap_m,
-                inputs.rel_speed_mps,
-                inputs.rel_accel_mps2,
-                inputs.ego_speed_mps,
-                inputs.ego_accel_mps2,
-                st.state in _BRAKING,
-            )
         # TTC* and lead-acceleration samples, one per new radar sample.
         if filtered:
             # The estimate is continuous in time: TTC* of "now"; the slope of the TTC profile
@@ -456,6 +452,8 @@ def _step(
         else:
             ttc_rec = (_INF, _NAN, _INF, _NAN)
             history = EMPTY_HISTORY
+        if params.activation.enabled:
+            gate = _gate(params, st, inputs, history)
         inhibit = _inhibit_reason(params, inputs, st.state)
         if inhibit is not None:
             _override(params, st, k, now_s, INHIBITED, inhibit)
@@ -509,6 +507,28 @@ def _step(
     )
     out = Outputs(k.p_cmd, mode != AebMode.NONE, mode, k.state, ttc_s, fcw, k.reason)
     return new, out
+
+
+def _gate(
+    params: ControllerParams, st: ControllerState, inputs: Inputs, history: LeadHistory
+) -> Gate:
+    """The activation gate on the lead's predicted motion (docs/algorithm.md 11): a braking
+    ramp in progress goes on for as long again (:func:`predicted_lead_accel_mps2`, the
+    raw-sample path's history; on the filtered path the estimate's acceleration, held).
+    aebd's own braking: a braking state, or its pressure still on the brakes after FULL's
+    step off (the desired actual pressure of 10.7)."""
+    a_l = inputs.ego_accel_mps2 + inputs.rel_accel_mps2
+    a_pred = predicted_lead_accel_mps2(history, a_l, params.algorithm.lead_accel_min_mps2)
+    return activation_gate(
+        params.activation,
+        inputs.lead_valid,
+        inputs.gap_m,
+        inputs.rel_speed_mps,
+        inputs.rel_accel_mps2 + (a_pred - a_l),
+        inputs.ego_speed_mps,
+        inputs.ego_accel_mps2,
+        st.state in _BRAKING or st.pressure_1_mpa > 0.0,
+    )
 
 
 def _hydraulic_pressure(

@@ -8,13 +8,13 @@ from dataclasses import replace
 
 import pytest
 
-from aebd.core import ControllerParams
+from aebd.core import ControllerParams, Inputs
 from aebd.core.activation import ActivationParams
 from aebd.icd import AebState
 from tests.core.machine_helpers import PARAMS as SEED
 from tests.core.machine_helpers import Runner, mk
 
-GATED = ControllerParams(activation=ActivationParams(enabled=True))  # opted in
+GATED = ControllerParams(activation=ActivationParams(enabled=True))  # the default
 
 
 def _state(params: ControllerParams, inputs_list: list, ticks: int = 50) -> tuple[AebState, bool]:
@@ -26,10 +26,10 @@ def _state(params: ControllerParams, inputs_list: list, ticks: int = 50) -> tupl
     return out.state, out.fcw
 
 
-def test_the_gate_is_opt_in() -> None:
+def test_the_gate_is_the_default() -> None:
     assert GATED.activation.enabled
     assert not SEED.activation.enabled
-    assert not ControllerParams().activation.enabled  # the default: off (docs/algorithm.md 11)
+    assert ControllerParams().activation.enabled  # docs/algorithm.md 11 (issue 24)
 
 
 @pytest.mark.parametrize(
@@ -79,3 +79,44 @@ def test_low_speed_stop_and_go_is_quiet() -> None:
 def test_thresholds_are_read() -> None:
     strict = replace(GATED, activation=ActivationParams(enabled=True, full_min_decel_mps2=15.0))
     assert _state(strict, [mk(-30.0)])[0] == AebState.PARTIAL_RECOVERY
+
+
+def test_a_lead_braking_ramp_in_progress_is_predicted_to_go_on() -> None:
+    """The gate decides on the lead's predicted motion (docs/algorithm.md 11): 18 m behind
+    a lead at 30 m/s whose deceleration builds up sample after sample to 1.6 m/s^2
+    (TTC* under 5 s from 1.44 m/s^2). Held at its present level, stopping behind it needs
+    about 1.6 m/s^2: no braking; going on for as long again (to 2.9-3.2 m/s^2), 2.6-2.9
+    m/s^2: partial braking. A lead that holds 1.6 m/s^2 (no ramp) stays quiet."""
+    ramp = [mk(0.0, gap=18.0, rel_a=-0.08 * k) for k in range(1, 21)]
+    r = Runner(GATED)
+    r.run(mk(0.0, gap=18.0), 10)
+    states = [r.tick(inputs).state for inputs in ramp]
+    assert states[-1] == AebState.PARTIAL_RECOVERY
+    assert _state(GATED, [mk(0.0, gap=18.0, rel_a=-1.6)])[0] == AebState.STANDBY
+    assert _state(SEED, [mk(0.0, gap=18.0, rel_a=-1.6)])[0] == AebState.PARTIAL_RECOVERY
+
+
+def _at_10mps(inputs: Inputs, ego_accel_mps2: float = 0.0) -> Inputs:
+    return replace(
+        inputs,
+        ego_speed_mps=10.0,
+        ego_accel_mps2=ego_accel_mps2,
+        wheel_speeds_radps=(10.0 / 0.353,) * 4,
+    )
+
+
+def test_aebds_pressure_after_full_is_its_own_braking() -> None:
+    """After FULL's exit (a step to 0) the brakes still hold FULL's pressure for a while:
+    the ego's deceleration is aebd's, not the driver's, so the gate projects the ego without
+    it (docs/algorithm.md 10.7 and 11). 10 m/s, 17 m behind a lead 0.2 m/s faster braking
+    3 m/s^2 harder than the ego's 6 m/s^2: with the ego's 6 m/s^2 counted as the driver's
+    the gate would stay shut."""
+    again = _at_10mps(mk(0.2, gap=17.0, rel_a=-3.0), -6.0)
+    r = Runner(GATED)
+    r.run(_at_10mps(mk(-2.0, gap=30.0)), 10)
+    assert r.run(_at_10mps(mk(-9.0, gap=10.0)), 200).state is AebState.FULL
+    assert r.tick(_at_10mps(mk(1.0), -9.0)).state is AebState.STANDBY
+    assert r.state.pressure_1_mpa > 1.0
+    assert r.run(again, 5).state is AebState.PARTIAL_RECOVERY
+    # the same inputs from a STANDBY with no pressure of aebd's: the driver's braking
+    assert _state(GATED, [again], 5)[0] == AebState.STANDBY
