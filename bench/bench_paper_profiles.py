@@ -31,6 +31,12 @@ VARIANTS: tuple[tuple[str, dict[str, Any], float], ...] = (
         0.5,
     ),
     ("default, no jerk budget, no partial_max rule", {"estimator": NO_BUDGET_NO_RULE}, 0.5),
+    ("default, activation gate off", {"activation": {"enabled": False}}, 0.5),
+    (
+        "default, activation on the present lead acceleration",
+        {"activation": {"predicted_lead": False}},
+        0.5,
+    ),
 )
 HEADER = [
     "variant",

@@ -45,6 +45,9 @@ class ActivationParams:
     #: On by default (docs/algorithm.md 11), deciding on the lead's predicted motion;
     #: ``false``: the zones start on TTC* alone (the seed's, ``profile = "paper"``).
     enabled: bool = True
+    #: The lead's acceleration as predicted (a braking ramp in progress going on for as long
+    #: again, docs/algorithm.md 11); false: its present acceleration (the first calibration).
+    predicted_lead: bool = True
     system_delay_s: float = 0.3
     partial_min_decel_mps2: float = 2.5
     full_min_decel_mps2: float = 3.0

@@ -518,7 +518,9 @@ def _gate(
     aebd's own braking: a braking state, or its pressure still on the brakes after FULL's
     step off (the desired actual pressure of 10.7)."""
     a_l = inputs.ego_accel_mps2 + inputs.rel_accel_mps2
-    a_pred = predicted_lead_accel_mps2(history, a_l, params.algorithm.lead_accel_min_mps2)
+    a_pred = a_l
+    if params.activation.predicted_lead:
+        a_pred = predicted_lead_accel_mps2(history, a_l, params.algorithm.lead_accel_min_mps2)
     return activation_gate(
         params.activation,
         inputs.lead_valid,

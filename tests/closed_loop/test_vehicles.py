@@ -52,6 +52,22 @@ NOT_ON_THE_CAR = {
 #: moved the stopped car to new slots, then FULL at 6.0 s) when a track where the lead's
 #: filter predicts it continued the lead's confirmation (docs/tracks.md, rule 7).
 KNOWN: dict[tuple[str, str], str] = {
+    # Under the activation gate (issue 24, on by default; docs/algorithm.md 11), measured
+    # 2026-12-25 03:55 UTC against the ICD bus under profile = "paper" with the gate on:
+    (TOYOTA, "cut_in"): (
+        "activation gate: partial braking from 2.24 s when 2.5 m/s^2 are needed, with TTC* "
+        "of the tracked lead just over 2 s: FULL at 2.32 s (min gap 11.0 m); ICD: partial "
+        "from 2.22 s only (4.75 m). To calibrate on the car's track path"
+    ),
+    (TOYOTA, "stationary_target"): (
+        "activation gate: partial braking from 1.26 s as on the ICD bus, then FULL at 6.1 s "
+        "in the last metres of the creep to the stopped car (min gap 3.08 m); ICD: partial "
+        "only (3.63 m). To calibrate on the car's track path"
+    ),
+    (KONA, "lead_brake_medium"): (
+        "activation gate: partial braking from 1.26 s (ICD 1.12 s, SCC11's confirmation), "
+        "then FULL at 7.66 s near the stop (min gap 3.27 m); ICD: partial only (5.02 m)"
+    ),
     (KONA, "cut_in"): (
         "the lead-consistency rule confirms the car cutting in over three SCC11 samples "
         "(40 ms, docs/algorithm.md 5.1): partial braking from 2.04 s instead of 2.02 s, then "
@@ -63,11 +79,14 @@ KNOWN: dict[tuple[str, str], str] = {
 @cache
 def _icd(scenario: str) -> dict[str, Any]:
     """The ICD run the car is compared with: the paper's path (``profile = "paper"``), which
-    the car's defaults of docs/algorithm.md 10.5 were chosen to reproduce zone for zone. The
+    the car's defaults of docs/algorithm.md 10.5 were chosen to reproduce zone for zone, with
+    the activation gate on as in every default (issue 24, docs/algorithm.md 11). The
     ICD bus's own default (issue 26: the jerk budget and the partial_max rule on the exact
     radar too) goes FULL in cut_in, lead_brake_medium and stationary_target where the paper's
     path and the cars stay partial (docs/algorithm.md 10.6)."""
-    return run_in_process(scenario, {"algorithm": {"profile": "paper"}}).report
+    return run_in_process(
+        scenario, {"algorithm": {"profile": "paper"}, "activation": {"enabled": True}}
+    ).report
 
 
 def _top(report: dict[str, Any]) -> int:

@@ -120,3 +120,13 @@ def test_aebds_pressure_after_full_is_its_own_braking() -> None:
     assert r.run(again, 5).state is AebState.PARTIAL_RECOVERY
     # the same inputs from a STANDBY with no pressure of aebd's: the driver's braking
     assert _state(GATED, [again], 5)[0] == AebState.STANDBY
+
+
+def test_the_present_acceleration_variant_misses_the_ramp() -> None:
+    """``predicted_lead = false`` (the first calibration): the ramp of the test above is
+    taken at its present level and the gate stays shut."""
+    present = replace(GATED, activation=replace(GATED.activation, predicted_lead=False))
+    r = Runner(present)
+    r.run(mk(0.0, gap=18.0), 10)
+    states = [r.tick(mk(0.0, gap=18.0, rel_a=-0.08 * k)).state for k in range(1, 21)]
+    assert states[-1] == AebState.STANDBY

@@ -59,10 +59,12 @@ def test_the_estimator_on_the_rav4_drive_gives_no_false_warning(tmp_path: Path) 
     accelerometer as it comes (a time constant of 1 us), its jumps of up to 3 m/s^2 between
     two samples make TTC* dip below TTC_fcw and warn (the reason for the low-pass). The
     trace's relative acceleration is the estimate TTC* used, not the tracks' (which carry
-    none)."""
+    none). With the seed's activation (TTC* alone): the activation gate (issue 24) does not
+    warn on that dip either."""
     for tau_s, warns in ((0.0, False), (1e-6, True)):
         trace = tmp_path / f"rav4_{tau_s}.csv"
-        config = parse_config({"estimator": {"mode": "filter", "ego_accel_filter_s": tau_s}})
+        est = {"mode": "filter", "ego_accel_filter_s": tau_s}
+        config = parse_config({"estimator": est, "activation": {"enabled": False}})
         replay_file(RAV4, config, DB, trace=trace, vehicle=load_profile("toyota_rav4_2017"))
         rows = _rows(trace)
         leads = [r for r in rows if r["lead_valid"] == "1"]
