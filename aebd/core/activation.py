@@ -13,8 +13,9 @@ Brännström, Coelingh & Sjöberg 2010, "Model-based threat assessment for avoid
 vehicle collisions"): the constant ego deceleration that just avoids contact with a lead
 keeping its present acceleration until it stops, evaluated after a delay during which both
 keep their present motion (:func:`required_decel_mps2`); the lead's acceleration is its
-predicted one, a braking ramp in progress going on for as long again (the caller's,
-``machine._gate``). It is checked where a zone is entered, never to end one:
+predicted one for the braking zones, a braking ramp in progress going on for as long
+again (the caller's, ``machine._gate``), and its present one for the warning. It is checked
+where a zone is entered, never to end one:
 
 - partial braking: ``required_decel(system_delay_s) >= partial_min_decel_mps2``;
 - FULL: ``required_decel(system_delay_s) >= full_min_decel_mps2``;
@@ -134,8 +135,11 @@ def activation_gate(
     ego_speed_mps: float,
     ego_accel_mps2: float,
     own_braking: bool,
+    fcw_rel_accel_mps2: float | None = None,
 ) -> Gate:
-    """The gate for this cycle's lead (relative values lead minus ego, as TTC* uses).
+    """The gate for this cycle's lead (relative values lead minus ego, as TTC* uses);
+    ``fcw_rel_accel_mps2``: the relative acceleration the warning decides on, if not
+    ``rel_accel_mps2`` (the braking zones' may be a prediction, docs/algorithm.md 11).
 
     ``own_braking``: aebd is braking now, so the ego's measured deceleration is its own, not
     the driver's: the ego is projected with no deceleration (what the car would do without
@@ -148,7 +152,8 @@ def activation_gate(
     a_l = ego_accel_mps2 + rel_accel_mps2
     a_e = max(ego_accel_mps2, 0.0) if own_braking else ego_accel_mps2
     d_sys = required_decel_mps2(gap_m, ego_speed_mps, v_l, a_e, a_l, p.system_delay_s)
-    d_fcw = required_decel_mps2(gap_m, ego_speed_mps, v_l, a_e, a_l, p.fcw_reaction_s)
+    a_w = a_l if fcw_rel_accel_mps2 is None else ego_accel_mps2 + fcw_rel_accel_mps2
+    d_fcw = required_decel_mps2(gap_m, ego_speed_mps, v_l, a_e, a_w, p.fcw_reaction_s)
     return Gate(
         d_sys >= p.partial_min_decel_mps2,
         d_sys >= p.full_min_decel_mps2,

@@ -512,9 +512,11 @@ def _step(
 def _gate(
     params: ControllerParams, st: ControllerState, inputs: Inputs, history: LeadHistory
 ) -> Gate:
-    """The activation gate on the lead's predicted motion (docs/algorithm.md 11): a braking
+    """The activation gate (docs/algorithm.md 11). The braking zones decide on the lead's
+    predicted motion, the premise of the plan a start commits to for its period: a braking
     ramp in progress goes on for as long again (:func:`predicted_lead_accel_mps2`, the
-    raw-sample path's history; on the filtered path the estimate's acceleration, held).
+    raw-sample path's history; on the filtered path the estimate's acceleration, held). The
+    warning commits to nothing (any later cycle may still warn): the present acceleration.
     aebd's own braking: a braking state, or its pressure still on the brakes after FULL's
     step off (the desired actual pressure of 10.7)."""
     a_l = inputs.ego_accel_mps2 + inputs.rel_accel_mps2
@@ -530,6 +532,7 @@ def _gate(
         inputs.ego_speed_mps,
         inputs.ego_accel_mps2,
         st.state in _BRAKING or st.pressure_1_mpa > 0.0,
+        inputs.rel_accel_mps2,
     )
 
 

@@ -9,7 +9,7 @@ from dataclasses import replace
 import pytest
 
 from aebd.core import ControllerParams, Inputs
-from aebd.core.activation import ActivationParams
+from aebd.core.activation import ActivationParams, activation_gate
 from aebd.icd import AebState
 from tests.core.machine_helpers import PARAMS as SEED
 from tests.core.machine_helpers import Runner, mk
@@ -130,3 +130,19 @@ def test_the_present_acceleration_variant_misses_the_ramp() -> None:
     r.run(mk(0.0, gap=18.0), 10)
     states = [r.tick(mk(0.0, gap=18.0, rel_a=-0.08 * k)).state for k in range(1, 21)]
     assert states[-1] == AebState.STANDBY
+
+
+def test_the_warning_decides_on_the_present_acceleration() -> None:
+    """The braking zones commit to a plan made on the predicted lead; a warning commits to
+    nothing, so it takes the lead as it is (docs/algorithm.md 11): 25 m behind the ramp of
+    the test above, TTC* 5.6 s (the warning's band, not partial braking's). After a 1.5 s
+    reaction the predicted ramp would need 3.5 m/s^2 (a warning), the present acceleration
+    1.7 m/s^2 (none)."""
+    r = Runner(GATED)
+    r.run(mk(0.0, gap=25.0), 10)
+    outs = [r.tick(mk(0.0, gap=25.0, rel_a=-0.08 * k)) for k in range(1, 21)]
+    assert 5.0 < outs[-1].ttc_star_s < 6.0
+    assert not any(o.fcw for o in outs) and outs[-1].state == AebState.STANDBY
+    predicted = activation_gate(GATED.activation, True, 25.0, 0.0, -3.2, 30.0, 0.0, False)
+    present = activation_gate(GATED.activation, True, 25.0, 0.0, -1.6, 30.0, 0.0, False)
+    assert predicted.fcw and not present.fcw
