@@ -28,6 +28,11 @@ SMALL_GRID = """
     metric = "min_gap_m"
     op = ">"
     value = 2.0
+
+    # the seed's activation: CCRs 20 km/h stops 1.37 m short, a failed run for the report
+    # (with the activation gate, the default since issue 24, it stops 4.9 m short)
+    [aebd.activation]
+    enabled = false
 """
 PASS_RGB = (0xB7, 0xE4, 0xB0)
 PARTIAL_RGB = (0xFB, 0xE7, 0xA1)
@@ -71,7 +76,7 @@ def report(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = write_campaign(tmp, SMALL_GRID)
     out = tmp / "out"
     proc = run_campaign_cli(path, out, "--workers", "2")
-    assert proc.returncode == 3, proc.stderr  # CCRs 20 km/h stops 1.3 m short: not > 2 m
+    assert proc.returncode == 3, proc.stderr  # CCRs 20 km/h stops 1.37 m short: not > 2 m
     assert len(list((out / "runs").glob("*.png"))) == 1  # the failed run's figure only
     return out / "report.html"
 
