@@ -37,8 +37,13 @@ qemu_pid=""
 if [ $# -eq 0 ]; then
     qemu_dir=$(mktemp -d "${TMPDIR:-/tmp}/aebd-qemu-tests.XXXXXX")
     echo "== pytest, .venv, the QEMU benches (${qemu_tests[*]}): in the background, beside the rest"
-    # its own process group, so that an interrupted test command takes its guests with it
-    setsid .venv/bin/pytest --installed-build="${build%%:*}" --basetemp="$qemu_dir/tmp" \
+    # Its own process group, so that an interrupted test command takes its guests with it.
+    # As root, ahead of the rest for the CPU (nice -5): an emulated guest starved of it misses
+    # its own deadlines (the unit's watchdog, start-up limits), while the host's tests wait
+    # for conditions, not for time (they only run slower).
+    boost=()
+    [ "$(id -u)" = 0 ] && boost=(nice -n -5)
+    setsid "${boost[@]}" .venv/bin/pytest --installed-build="${build%%:*}" --basetemp="$qemu_dir/tmp" \
         "${qemu_tests[@]}" </dev/null >"$qemu_dir/pytest.log" 2>&1 &
     qemu_pid=$!
     trap '[ -n "$qemu_pid" ] && kill -TERM -- "-$qemu_pid" 2>/dev/null' EXIT
