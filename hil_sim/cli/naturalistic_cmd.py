@@ -21,7 +21,19 @@ from hil_sim.cli.common import EXIT_FAIL, EXIT_OK, EXIT_USAGE, err
 
 CAMPAIGNS = Path(__file__).resolve().parent.parent / "campaigns"
 DEFAULT_CAMPAIGN = "naturalistic"
-CAMPAIGN_KEYS = frozenset({"name", "description", "controller", "sensor_period_s", "aebd"})
+CAMPAIGN_KEYS = frozenset(
+    {
+        "name",
+        "description",
+        "controller",
+        "vehicle_controller",
+        "profile",
+        "loop",
+        "sensor_period_s",
+        "aebd",
+    }
+)
+LOOPS = ("open", "closed")
 
 
 def add_subparser(sub: Any) -> None:
@@ -40,6 +52,16 @@ def add_subparser(sub: Any) -> None:
         default=[],
         metavar="SECTION.KEY=VALUE",
         help="one controller setting (TOML value), e.g. activation.enabled=false",
+    )
+    run.add_argument(
+        "--profile",
+        metavar="NAME",
+        help="vehicle profile: icd (default), toyota (radar tracks), kona (SCC11)",
+    )
+    run.add_argument(
+        "--loop",
+        choices=LOOPS,
+        help="open (default): aebd in shadow; closed: the plant, a driver model, aebd brakes",
     )
     run.add_argument("--workers", type=int, metavar="N", help="0: in this process, no Dask")
     run.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler")
@@ -107,17 +129,58 @@ def controller_doc(args: argparse.Namespace, campaign: dict[str, Any]) -> dict[s
     return doc
 
 
-def _check(doc: dict[str, Any], controller: str) -> None:
-    """Validate the configuration once, here (one line), before any episode runs."""
+def loop_spec(args: argparse.Namespace, campaign: dict[str, Any]) -> Any:
+    """The run's :class:`LoopSpec` from the options, then the campaign file; ValueError
+    (one line) on a bad profile or loop."""
+    from hil_sim.naturalistic.campaign import LoopSpec
+    from hil_sim.naturalistic.loop import VEHICLE_CONTROLLER, profile_name
+
+    profile = str(args.profile or campaign.get("profile", "icd"))
+    profile_name(profile)
+    loop = str(args.loop or campaign.get("loop", "open"))
+    if loop not in LOOPS:
+        raise ValueError(f"loop = {loop!r}: must be one of {', '.join(LOOPS)}")
+    return LoopSpec(
+        profile,
+        loop == "closed",
+        str(campaign.get("controller", "aebd")),
+        str(campaign.get("vehicle_controller", VEHICLE_CONTROLLER)),
+        float(campaign.get("sensor_period_s", 0.01)),
+    )
+
+
+def _check(doc: dict[str, Any], spec: Any) -> None:
+    """Validate the configuration (and the car plugin) once, here (one line), before any
+    episode runs."""
     from hil_sim.campaign.controller import load_controller
+    from hil_sim.naturalistic.loop import profile_name
     from hil_sim.pairbus import PairBus
 
     a, b = PairBus.pair("preflight")
     try:
-        load_controller(controller)(b, doc)
+        load_controller(spec.controller)(b, doc)
     finally:
         a.shutdown()
         b.shutdown()
+    name = profile_name(spec.profile)
+    if name != "icd":
+        from aebd.vehicles import load_profile
+
+        vehicle = load_profile(name)
+        pairs = {role: PairBus.pair(f"preflight-{role}") for role in vehicle.channels}
+        try:
+            pump = load_controller(spec.vehicle_controller)(
+                {r: p[1] for r, p in pairs.items()},  # type: ignore[arg-type]
+                doc,
+                name,  # type: ignore[call-arg]
+            )
+            close = getattr(pump, "shutdown", None)
+            if callable(close):
+                close()
+        finally:
+            for x, y in pairs.values():
+                x.shutdown()
+                y.shutdown()
 
 
 def format_table(summary: dict[str, Any]) -> str:
@@ -139,6 +202,30 @@ def format_table(summary: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def format_comfort(c: dict[str, Any]) -> str:
+    """The closed loop's set row against the human's own run (comfort.comfort_totals)."""
+    return "\n".join(
+        [
+            f"closed loop: {c['episodes']} episodes, {c['collisions']} collisions, aebd braked "
+            f"in {c['episodes_braked']} ({c['aeb_braking_s']} s); smallest gap "
+            f"{c['min_gap_m']} m (human {c['human_min_gap_m']} m), largest speed loss "
+            f"{c['max_speed_loss_mps']} m/s",
+            "| comfort | closed loop max | human max | closed loop median | human median |",
+            "|---|---|---|---|---|",
+            *(
+                f"| {label} | {c[f'{k}_max']} | {c[f'human_{k}_max']} | {c[f'{k}_median']} "
+                f"| {c[f'human_{k}_median']} |"
+                for label, k in (
+                    ("peak jerk, m/s^3 (episode)", "peak_jerk_mps3"),
+                    ("peak decel, m/s^2 (episode)", "peak_decel_mps2"),
+                    ("peak jerk, m/s^3 (aebd brakings)", "braking_peak_jerk_mps3"),
+                    ("peak decel, m/s^2 (aebd brakings)", "braking_peak_decel_mps2"),
+                )
+            ),
+        ]
+    )
+
+
 def _run(args: argparse.Namespace) -> int:
     from hil_sim.naturalistic.campaign import run_naturalistic
     from hil_sim.naturalistic.episode import EpisodeError
@@ -146,8 +233,8 @@ def _run(args: argparse.Namespace) -> int:
     try:
         campaign = load_campaign(args.campaign)
         doc = controller_doc(args, campaign)
-        controller = str(campaign.get("controller", "aebd"))
-        _check(doc, controller)
+        spec = loop_spec(args, campaign)
+        _check(doc, spec)
     except (ValueError, LookupError) as e:
         err(str(e).splitlines()[0] if str(e) else type(e).__name__)
         return EXIT_USAGE
@@ -157,19 +244,21 @@ def _run(args: argparse.Namespace) -> int:
             args.episodes,
             out,
             doc,
-            controller,
+            spec,
             workers=args.workers,
             scheduler=args.scheduler,
-            sensor_period_s=float(campaign.get("sensor_period_s", 0.01)),
         )
     except EpisodeError as e:
         err(str(e))
         return EXIT_USAGE
     print(format_table(summary))
+    if "comfort" in summary:
+        print(format_comfort(summary["comfort"]))
     print(
         f"replay: {summary['cpu_s']:.1f} CPU s for {summary['hours'] * 3600:.0f} s of driving "
         f"({summary['x_realtime_per_cpu']}x real time per CPU), wall {summary['wall_s']} s "
-        f"on {summary['workers'] or 'no'} workers; results in {out}"
+        f"on {summary['workers'] or 'no'} workers; "
+        f"{summary['episodes_per_cpu_s']} episodes per CPU s; results in {out}"
     )
     if not args.no_report:
         from hil_sim.naturalistic.report import write_report

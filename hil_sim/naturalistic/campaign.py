@@ -18,9 +18,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from hil_sim.naturalistic.episode import EpisodeError, episode_files, read_episode
+from hil_sim.naturalistic.comfort import comfort_row, comfort_totals
+from hil_sim.naturalistic.episode import Episode, EpisodeError, episode_files, read_episode
 from hil_sim.naturalistic.events import KINDS, event_window, find_events, summarize
-from hil_sim.naturalistic.shadow import ShadowError, run_shadow
+from hil_sim.naturalistic.loop import VEHICLE_CONTROLLER, LoopRun, profile_name, run_loop
+from hil_sim.naturalistic.shadow import ShadowError, ShadowRun, run_shadow
 
 #: Events that get their trace window (for the report's figures): the brakings.
 BRAKING_KINDS = ("PARTIAL", "FULL")
@@ -30,32 +32,62 @@ BRAKING_KINDS = ("PARTIAL", "FULL")
 class EpisodeResult:
     row: dict[str, Any]
     events: list[dict[str, Any]]
+    comfort: dict[str, Any] | None = None  # the closed loop's (comfort.comfort_row)
+
+
+@dataclass(frozen=True, slots=True)
+class LoopSpec:
+    """How an episode runs: the vehicle profile (``icd``, ``toyota``, ``kona``), open or
+    closed loop, the controllers' names, the sensor period."""
+
+    profile: str = "icd"
+    closed: bool = False
+    controller: str = "aebd"
+    vehicle_controller: str = VEHICLE_CONTROLLER
+    sensor_period_s: float = 0.01
+
+
+def _run(ep: Episode, doc: Mapping[str, Any], spec: LoopSpec) -> tuple[ShadowRun, LoopRun | None]:
+    """The ICD bus open loop is the shadow replay (no plant: the fast path); everything
+    else runs on hil_sim's simulation (:mod:`hil_sim.naturalistic.loop`)."""
+    if profile_name(spec.profile) == "icd" and not spec.closed:
+        return run_shadow(ep, doc, spec.controller, spec.sensor_period_s), None
+    loop = run_loop(
+        ep,
+        doc,
+        spec.profile,
+        spec.closed,
+        spec.controller,
+        spec.vehicle_controller,
+        spec.sensor_period_s,
+    )
+    return loop.run, loop
 
 
 def run_episode(
-    path: Path,
-    controller_doc: Mapping[str, Any],
-    controller: str = "aebd",
-    sensor_period_s: float = 0.01,
+    path: Path, controller_doc: Mapping[str, Any], spec: LoopSpec = LoopSpec()
 ) -> EpisodeResult:
-    """One episode in shadow: its summary row and its events (never raises for the
-    episode's own problems: an error row)."""
+    """One episode: its summary row, its events and (closed loop) its comfort row (never
+    raises for the episode's own problems: an error row)."""
     logging.getLogger().addHandler(logging.NullHandler())
     t0 = time.process_time()
     try:
         ep = read_episode(path)
-        run = run_shadow(ep, controller_doc, controller, sensor_period_s)
+        run, loop = _run(ep, controller_doc, spec)
     except (EpisodeError, ShadowError, ValueError) as e:
         row: dict[str, Any] = {"episode": Path(path).name, "status": "error", "error": str(e)}
         return EpisodeResult(row, [])
     events = find_events(ep, run)
     row = summarize(ep, run, events)
+    comfort = comfort_row(ep, loop) if loop is not None and spec.closed else None
+    if comfort is not None:
+        row["collision"] = comfort["collision"]
     row.update(status="ok", error="", cpu_s=round(time.process_time() - t0, 3))
     rows = [e.row() for e in events]
     for r in rows:
         if r["kind"] in BRAKING_KINDS:
             r["window_json"] = json.dumps(event_window(ep, run, float(r["t_s"])))
-    return EpisodeResult(row, rows)
+    return EpisodeResult(row, rows, comfort)
 
 
 def totals(rows: list[dict[str, Any]], events: list[dict[str, Any]]) -> dict[str, Any]:
@@ -74,6 +106,7 @@ def totals(rows: list[dict[str, Any]], events: list[dict[str, Any]]) -> dict[str
         "braking_s": round(sum(r["braking_s"] for r in ok), 3),
         "cpu_s": round(cpu, 2),
         "x_realtime_per_cpu": round(hours * 3600.0 / cpu, 2) if cpu > 0 else None,
+        "episodes_per_cpu_s": round(len(ok) / cpu, 4) if cpu > 0 else None,
     }
     for kind in KINDS:
         mine = [e for e in events if e["kind"] == kind]
@@ -104,10 +137,9 @@ def run_naturalistic(
     episodes: Path,
     out_dir: Path,
     controller_doc: Mapping[str, Any],
-    controller: str = "aebd",
+    spec: LoopSpec = LoopSpec(),
     workers: int | None = None,
     scheduler: str | None = None,
-    sensor_period_s: float = 0.01,
     on_row: Callable[[dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
     """Every episode of ``episodes`` in shadow; writes ``out_dir`` and returns the totals.
@@ -119,7 +151,7 @@ def run_naturalistic(
     n_workers = 0
     if workers == 0 and scheduler is None:
         for f in files:
-            results.append(run_episode(f, controller_doc, controller, sensor_period_s))
+            results.append(run_episode(f, controller_doc, spec))
             if on_row is not None:
                 on_row(results[-1].row)
     else:
@@ -134,8 +166,7 @@ def run_naturalistic(
                     run_episode,
                     f,
                     dict(controller_doc),
-                    controller,
-                    sensor_period_s,
+                    spec,
                     key=f"episode-{i}-{f.name}",
                     pure=False,
                 )
@@ -154,14 +185,20 @@ def run_naturalistic(
     rows = [r.row for r in results]
     events = [e for r in results for e in r.events]
     summary = totals(rows, events)
+    comfort = [r.comfort for r in results if r.comfort is not None]
     summary.update(
         wall_s=round(time.perf_counter() - t0, 2),
         workers=n_workers,
         source=str(episodes),
-        controller=controller,
+        profile=profile_name(spec.profile),
+        loop="closed" if spec.closed else "open",
+        controller=spec.controller,
         controller_doc=dict(controller_doc),
-        sensor_period_s=sensor_period_s,
+        sensor_period_s=spec.sensor_period_s,
     )
+    if spec.closed:
+        summary["comfort"] = comfort_totals(comfort)
+        _parquet(out_dir / "comfort.parquet", comfort)
     _parquet(out_dir / "episodes.parquet", rows)
     _parquet(out_dir / "events.parquet", events)
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")

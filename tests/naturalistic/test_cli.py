@@ -61,6 +61,8 @@ def test_settings_reach_the_controller(tmp_path: Path, capsys: pytest.CaptureFix
         (["--set", "algorithm.ttc_brake_s=-1"], "ttc_brake_s"),
         (["--set", "nokey"], "expected SECTION.KEY=VALUE"),
         (["--campaign", "no_such_campaign"], "cannot read the campaign"),
+        (["--profile", "trabant"], "profile 'trabant': unknown"),
+        (["--profile", "toyota", "--set", "algorithm.ttc_brake_s=-1"], "ttc_brake_s"),
     ],
 )
 def test_usage_errors_are_one_line(
