@@ -6,8 +6,9 @@ the end (a braking that cost speed costs distance); the peak deceleration and th
 (the acceleration low-passed at 10 Hz and differentiated, above 1 m/s, as
 :func:`hil_sim.report.jerk_mps3` computes it for every scenario) of the closed loop (the
 plant's acceleration) and of the human (the recorded acceleration on the same 2 ms grid),
-over the whole episode and over aebd's brakings only (request active, plus 1 s after). For
-the set (:func:`comfort_totals`): the counts, the extremes and the medians.
+over the whole episode (without its first 0.5 s, as the events) and over aebd's brakings
+only (request active, plus 1 s after). For the set (:func:`comfort_totals`): the counts,
+the extremes and the medians.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from typing import Any, Final
 import numpy as np
 
 from hil_sim.naturalistic.episode import Episode
+from hil_sim.naturalistic.events import SKIP_S
 from hil_sim.naturalistic.loop import LoopRun
 from hil_sim.report import JERK_MIN_SPEED_MPS, jerk_mps3
 from hil_sim.scenario import TICK_S
@@ -54,8 +56,8 @@ def comfort_row(ep: Episode, loop: LoopRun) -> dict[str, Any]:
     n = min(t.size, loop.accel_mps2.size)
     a_s, v_s = loop.accel_mps2[:n], loop.speed_mps[:n]
     a_h, v_h = a_h[:n], v_h[:n]
-    everywhere = np.ones(n, dtype=bool)
-    braking = _braking_mask(loop.run.active[:n])
+    everywhere = t[:n] >= SKIP_S  # the start: the plant settling onto the recording
+    braking = _braking_mask(loop.run.active[:n]) & everywhere
     jerk, decel = _peaks(a_s, v_s, everywhere)
     h_jerk, h_decel = _peaks(a_h, v_h, everywhere)
     b_jerk, b_decel = _peaks(a_s, v_s, braking)
