@@ -63,6 +63,13 @@ def add_subparser(sub: Any) -> None:
         choices=LOOPS,
         help="open (default): aebd in shadow; closed: the plant, a driver model, aebd brakes",
     )
+    run.add_argument(
+        "--every",
+        type=int,
+        default=1,
+        metavar="N",
+        help="every N-th episode in name order only (a subset of a large set)",
+    )
     run.add_argument("--workers", type=int, metavar="N", help="0: in this process, no Dask")
     run.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler")
     run.add_argument("--no-report", action="store_true", help="do not write report.html")
@@ -234,6 +241,8 @@ def _run(args: argparse.Namespace) -> int:
         campaign = load_campaign(args.campaign)
         doc = controller_doc(args, campaign)
         spec = loop_spec(args, campaign)
+        if args.every < 1:
+            raise ValueError(f"--every {args.every}: must be at least 1")
         _check(doc, spec)
     except (ValueError, LookupError) as e:
         err(str(e).splitlines()[0] if str(e) else type(e).__name__)
@@ -247,6 +256,7 @@ def _run(args: argparse.Namespace) -> int:
             spec,
             workers=args.workers,
             scheduler=args.scheduler,
+            every=args.every,
         )
     except EpisodeError as e:
         err(str(e))

@@ -133,6 +133,19 @@ def _parquet(path: Path, rows: list[dict[str, Any]]) -> None:
     pq.write_table(table, path)
 
 
+def _largest_first(files: list[Path]) -> list[tuple[int, Path]]:
+    """(index, file) with the largest files first: the longest episodes start first, so
+    that the last task to finish is a short one (the set's wall time on N workers)."""
+
+    def size(f: Path) -> int:
+        try:
+            return f.stat().st_size
+        except OSError:
+            return 0
+
+    return sorted(enumerate(files), key=lambda x: -size(x[1]))
+
+
 def run_naturalistic(
     episodes: Path,
     out_dir: Path,
@@ -140,11 +153,13 @@ def run_naturalistic(
     spec: LoopSpec = LoopSpec(),
     workers: int | None = None,
     scheduler: str | None = None,
+    every: int = 1,
     on_row: Callable[[dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
-    """Every episode of ``episodes`` in shadow; writes ``out_dir`` and returns the totals.
+    """Every episode of ``episodes`` (``every``: every n-th in name order, a subset) as
+    ``spec`` says; writes ``out_dir`` and returns the totals.
     :class:`EpisodeError` when the folder has no episodes."""
-    files = episode_files(episodes)
+    files = episode_files(episodes)[::every]
     out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     results: list[EpisodeResult] = []
@@ -170,7 +185,7 @@ def run_naturalistic(
                     key=f"episode-{i}-{f.name}",
                     pure=False,
                 )
-                for i, f in enumerate(files)
+                for i, f in _largest_first(files)
             ]
             for fut in as_completed(futures):  # type: ignore[no-untyped-call]
                 results.append(fut.result())
@@ -190,6 +205,7 @@ def run_naturalistic(
         wall_s=round(time.perf_counter() - t0, 2),
         workers=n_workers,
         source=str(episodes),
+        every=every,
         profile=profile_name(spec.profile),
         loop="closed" if spec.closed else "open",
         controller=spec.controller,

@@ -61,12 +61,16 @@ def profile_name(name: str) -> str:
     raise ValueError(f"profile {name!r}: unknown (known: {', '.join(PROFILES)})")
 
 
-def replay_scenario(ep: Episode, sensor_period_s: float) -> Scenario:
+def replay_scenario(ep: Episode, sensor_period_s: float, closed: bool = True) -> Scenario:
     """The scenario an episode runs in: its length, the recorded start, an exact radar at
-    the campaign's sensor period (the recording is itself a sensor's)."""
+    the campaign's sensor period (the recording is itself a sensor's). In the open loop the
+    plant's motion is thrown away every tick (the recorded ego replaces it): its ABS and
+    suspension are off there, which only saves their time."""
     v0 = max(float(ep.ego_speed_mps[0]), 0.0)
+    off = {} if closed else {"abs": {"enabled": False}, "suspension": {"enabled": False}}
     sc = parse_scenario(
         {
+            **off,
             "duration_s": 1.0,
             "ego": {"speed_mps": v0},
             "lead": {
@@ -106,7 +110,7 @@ def run_loop(
     db = db or load_database()
     name = profile_name(profile)
     vehicle: VehicleProfile | None = None if name == "icd" else load_profile(name)
-    sc = replay_scenario(ep, sensor_period_s)
+    sc = replay_scenario(ep, sensor_period_s, closed)
     sim = Simulation(vehicle_scenario(sc, vehicle) if vehicle is not None else sc, db)
     world = ReplayWorld(trajectories(ep), closed, driver_params)
     sim.world = world

@@ -62,6 +62,7 @@ def test_settings_reach_the_controller(tmp_path: Path, capsys: pytest.CaptureFix
         (["--set", "nokey"], "expected SECTION.KEY=VALUE"),
         (["--campaign", "no_such_campaign"], "cannot read the campaign"),
         (["--profile", "trabant"], "profile 'trabant': unknown"),
+        (["--every", "0"], "--every 0: must be at least 1"),
         (["--profile", "toyota", "--set", "algorithm.ttc_brake_s=-1"], "ttc_brake_s"),
     ],
 )
