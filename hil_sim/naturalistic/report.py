@@ -1,8 +1,9 @@
 """The naturalistic campaign's HTML report: the totals, the worst events, the episodes.
 
-``write_report(OUT)`` reads ``OUT/summary.json``, ``OUT/episodes.parquet`` and
-``OUT/events.parquet`` and writes ``OUT/report.html`` (one self-contained page; a figure, an
-embedded PNG, for each of the worst brakings).
+``write_report(OUT)`` reads ``OUT/summary.json``, ``OUT/episodes.parquet``,
+``OUT/events.parquet`` (and the closed loop's ``OUT/comfort.parquet``) and writes
+``OUT/report.html`` (one self-contained page; a figure, an embedded PNG, for each of the
+worst brakings; the closed loop's comfort table).
 """
 
 from __future__ import annotations
@@ -116,6 +117,10 @@ def write_report(out_dir: Path, worst: int = 20, out: Path | None = None, figure
         "<style>body{font-family:sans-serif;margin:2em}table{border-collapse:collapse}"
         "td,th{border:1px solid #ccc;padding:2px 6px;font-size:90%}</style>",
         f"<h1>Naturalistic replay: {html.escape(str(summary.get('source', '')))}</h1>",
+        f"<p>Profile {html.escape(str(summary.get('profile', 'icd')))}, "
+        f"{html.escape(str(summary.get('loop', 'open')))} loop"
+        + (f", every {summary['every']}th episode" if summary.get("every", 1) > 1 else "")
+        + ".</p>",
         f"<p>{summary['episodes']} episodes ({summary['errors']} errors), "
         f"{summary['hours']:.2f} h, {summary['km']:.1f} km; brake request active "
         f"{summary['braking_s']:.1f} s = {100 * summary['braking_share']:.3f} % of the time. "
@@ -136,6 +141,11 @@ def write_report(out_dir: Path, worst: int = 20, out: Path | None = None, figure
             f"<h3>{html.escape(str(e['episode']))} {e['kind']} at {e['t_s']} s</h3>"
             f"<img src='data:image/png;base64,{data}'>"
         )
+    comfort = _rows(out_dir / "comfort.parquet") if (out_dir / "comfort.parquet").exists() else []
+    if "comfort" in summary:
+        parts.append("<h2>Closed loop against the human's own run</h2>")
+        parts.append(_table([summary["comfort"]], list(summary["comfort"])))
+        parts.append(_table(comfort, list(comfort[0])) if comfort else "")
     parts.append("<h2>Episodes</h2>")
     if episodes:
         parts.append(_table(episodes, list(episodes[0])))

@@ -64,7 +64,7 @@ def test_cli_closed_loop(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
     write_episode(folder / "e1.csv", synthesize("cut_out"))
     out = tmp_path / "out"
     args = ["naturalistic", "run", str(folder), "--out", str(out), "--workers", "0"]
-    code = main([*args, "--loop", "closed", "--no-report", "--set", "activation.enabled=false"])
+    code = main([*args, "--loop", "closed", "--set", "activation.enabled=false"])
     text = capsys.readouterr().out
     assert code == 0, text
     assert "closed loop: 1 episodes, 0 collisions, aebd braked in 1" in text
@@ -73,3 +73,5 @@ def test_cli_closed_loop(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
     assert summary["loop"] == "closed" and summary["comfort"]["collisions"] == 0
     (row,) = pq.read_table(out / "comfort.parquet").to_pylist()
     assert row["episode"] == "e1" and row["aeb_braking_s"] > 1.0
+    page = (out / "report.html").read_text()
+    assert "Closed loop against the human" in page and "human_braking_peak_jerk_mps3" in page
