@@ -75,3 +75,11 @@ def test_cli_closed_loop(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
     assert row["episode"] == "e1" and row["aeb_braking_s"] > 1.0
     page = (out / "report.html").read_text()
     assert "Closed loop against the human" in page and "human_braking_peak_jerk_mps3" in page
+
+
+def test_closed_loop_on_a_car() -> None:
+    """The Toyota's track path brakes the plant too (the car's mass, its command's decel)."""
+    ep = synthesize("cut_out")
+    row = comfort_row(ep, run_loop(ep, SEED, "toyota", closed=True))
+    assert row["aeb_braking_s"] > 1.0 and not row["collision"]
+    assert row["max_speed_loss_mps"] > 0.3
