@@ -15,8 +15,10 @@ human did.
 
 **The driver model** tracks the recorded speed profile: the wanted acceleration is the
 recorded one (the human's own action, feed-forward) plus a proportional correction of the
-speed error the driver saw ``reaction_s`` ago, ``a* = a_rec(t) + kp (v_rec - v)(t - tau)``
-(kp 0.8 1/s, tau 0.5 s), clamped to [-9, 3] m/s^2. The force it needs on top of drag and
+speed error the driver saw ``reaction_s`` ago, and of the distance by which he is ahead of
+the recorded follower (never behind: a braking's lost distance is not caught up),
+``a* = a_rec(t) + kp (v_rec - v)(t - tau) + kx min(x_rec - x, 0)(t - tau)`` (kp 0.8 1/s,
+kx 0.5 1/s^2, tau 0.5 s), clamped to [-9, 3] m/s^2. The force it needs on top of drag and
 rolling resistance is drive torque when positive (clamped to the torque and power limits of
 hil_sim's driver) and brake-pedal pressure when negative (through the car's brake gain); a
 pressure under ``pedal_threshold_mpa`` (0.3 MPa, ~0.45 m/s^2) is coasting: it brakes the
@@ -47,6 +49,8 @@ from hil_sim.simulation import Simulation
 @dataclass(frozen=True, slots=True)
 class DriverModelParams:
     kp_per_s: float = 0.8
+    #: position gain, only where the ego is ahead of the recorded follower (a smaller gap)
+    kx_per_s2: float = 0.5
     reaction_s: float = 0.5
     min_accel_mps2: float = -9.0
     max_accel_mps2: float = 3.0
@@ -96,6 +100,7 @@ class DriverModel:
         self.p = params
         self._delay = max(round(params.reaction_s / TICK_S), 0)
         self._errors: deque[float] = deque(maxlen=self._delay + 1)
+        self._ahead: deque[float] = deque(maxlen=self._delay + 1)
         self._lift = 1.0  # accelerator factor: 0 lifted off, 1 tracking
         self._resume_tick = -1
 
@@ -104,8 +109,11 @@ class DriverModel:
         v = inputs.speed_mps
         p = self.p
         self._errors.append(self.traj.ego_v_mps[k] - v)
-        seen = self._errors[0] if len(self._errors) > self._delay else 0.0
-        a_want = self.traj.ego_a_mps2[k] + p.kp_per_s * seen
+        self._ahead.append(min(self.traj.ego_x_m[k] - sim.ego.position_m, 0.0))
+        full = len(self._errors) > self._delay
+        seen = self._errors[0] if full else 0.0
+        ahead = self._ahead[0] if full else 0.0
+        a_want = self.traj.ego_a_mps2[k] + p.kp_per_s * seen + p.kx_per_s2 * ahead
         a_want = min(max(a_want, p.min_accel_mps2), p.max_accel_mps2)
         veh = sim.scenario.plant.vehicle
         grade = inputs.road_grade_pct

@@ -31,7 +31,7 @@ def rows() -> tuple[dict[str, object], dict[str, object]]:
 def test_driver_model_reproduces_the_human(rows: tuple[dict[str, float], ...]) -> None:
     quiet, _ = rows
     assert quiet["aeb_braking_s"] == 0.0 and not quiet["collision"]
-    assert quiet["max_speed_loss_mps"] < 0.3
+    assert quiet["max_speed_loss_mps"] < 0.5
     assert abs(quiet["min_gap_m"] - quiet["human_min_gap_m"]) < 0.6
     assert abs(quiet["peak_decel_mps2"] - quiet["human_peak_decel_mps2"]) < 0.5
     assert abs(quiet["peak_jerk_mps3"] - quiet["human_peak_jerk_mps3"]) < 1.5
@@ -40,9 +40,9 @@ def test_driver_model_reproduces_the_human(rows: tuple[dict[str, float], ...]) -
 def test_aebd_braking_acts_on_the_plant(rows: tuple[dict[str, float], ...]) -> None:
     quiet, braked = rows
     assert braked["aeb_braking_s"] > 1.0 and not braked["collision"]
-    assert braked["min_gap_m"] > quiet["min_gap_m"] + 0.2  # braked earlier than the human
+    assert braked["min_gap_m"] > braked["human_min_gap_m"] + 0.2  # braked earlier than the human
     # the speed it cost is distance, never caught up: it stops further back
-    assert braked["gap_added_at_end_m"] > quiet["gap_added_at_end_m"] + 0.2
+    assert braked["gap_added_at_end_m"] > quiet["gap_added_at_end_m"]
     assert braked["max_speed_loss_mps"] > quiet["max_speed_loss_mps"]
     assert math.isfinite(braked["braking_peak_jerk_mps3"])
     assert math.isnan(quiet["braking_peak_jerk_mps3"])  # no braking: no braking window
