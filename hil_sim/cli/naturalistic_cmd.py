@@ -26,7 +26,6 @@ CAMPAIGN_KEYS = frozenset(
         "name",
         "description",
         "controller",
-        "vehicle_controller",
         "profile",
         "loop",
         "sensor_period_s",
@@ -140,7 +139,7 @@ def loop_spec(args: argparse.Namespace, campaign: dict[str, Any]) -> Any:
     """The run's :class:`LoopSpec` from the options, then the campaign file; ValueError
     (one line) on a bad profile or loop."""
     from hil_sim.naturalistic.campaign import LoopSpec
-    from hil_sim.naturalistic.loop import VEHICLE_CONTROLLER, profile_name
+    from hil_sim.naturalistic.loop import profile_name
 
     profile = str(args.profile or campaign.get("profile", "icd"))
     profile_name(profile)
@@ -151,7 +150,6 @@ def loop_spec(args: argparse.Namespace, campaign: dict[str, Any]) -> Any:
         profile,
         loop == "closed",
         str(campaign.get("controller", "aebd")),
-        str(campaign.get("vehicle_controller", VEHICLE_CONTROLLER)),
         float(campaign.get("sensor_period_s", 0.01)),
     )
 
@@ -176,12 +174,12 @@ def _check(doc: dict[str, Any], spec: Any) -> None:
         vehicle = load_profile(name)
         pairs = {role: PairBus.pair(f"preflight-{role}") for role in vehicle.channels}
         try:
-            pump = load_controller(spec.vehicle_controller)(
+            pump = load_controller(spec.controller)(
                 {r: p[1] for r, p in pairs.items()},  # type: ignore[arg-type]
                 doc,
-                name,  # type: ignore[call-arg]
+                vehicle=name,  # type: ignore[call-arg]
             )
-            close = getattr(pump, "shutdown", None)
+            close = getattr(pump, "close", None)
             if callable(close):
                 close()
         finally:

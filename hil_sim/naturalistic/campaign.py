@@ -21,7 +21,7 @@ from typing import Any
 from hil_sim.naturalistic.comfort import comfort_row, comfort_totals
 from hil_sim.naturalistic.episode import Episode, EpisodeError, episode_files, read_episode
 from hil_sim.naturalistic.events import KINDS, event_window, find_events, summarize
-from hil_sim.naturalistic.loop import VEHICLE_CONTROLLER, LoopRun, profile_name, run_loop
+from hil_sim.naturalistic.loop import LoopRun, profile_name, run_loop
 from hil_sim.naturalistic.shadow import ShadowError, ShadowRun, run_shadow
 
 #: Events that get their trace window (for the report's figures): the brakings.
@@ -38,12 +38,12 @@ class EpisodeResult:
 @dataclass(frozen=True, slots=True)
 class LoopSpec:
     """How an episode runs: the vehicle profile (``icd``, ``toyota``, ``kona``), open or
-    closed loop, the controllers' names, the sensor period."""
+    closed loop, the controller plugin's name (it serves the ICD bus and the cars), the sensor
+    period."""
 
     profile: str = "icd"
     closed: bool = False
     controller: str = "aebd"
-    vehicle_controller: str = VEHICLE_CONTROLLER
     sensor_period_s: float = 0.01
 
 
@@ -58,7 +58,6 @@ def _run(ep: Episode, doc: Mapping[str, Any], spec: LoopSpec) -> tuple[ShadowRun
         spec.profile,
         spec.closed,
         spec.controller,
-        spec.vehicle_controller,
         spec.sensor_period_s,
     )
     return loop.run, loop

@@ -6,8 +6,10 @@ recorded lead, the ego recorded (open loop) or hil_sim's plant driven by the dri
 bus (:meth:`Simulation.sensor_frames`), or a car's (:class:`hil_sim.car_channels.CarLink`:
 the Toyota's 16 radar tracks from the clutter model with the lead as one of them, the
 Kona's SCC11 from the radar model), on one in-process pair bus per channel role. The
-controller is in process: the ICD plugin (``controller``) or the car plugin
-(``vehicle_controller``, ``attach(buses, config_doc, vehicle)``), found by name.
+controller is in process, the plugin ``controller`` found by name (``aebd``:
+:func:`aebd.runtime.inprocess.attach`): on the ICD bus ``attach(bus, config_doc)``, on a
+car ``attach(buses, config_doc, vehicle=NAME)`` with one bus per channel role, as
+``hil_sim campaign`` runs a car profile.
 
 :func:`run_loop` returns what the controller did as a :class:`ShadowRun` (so that the
 events and rates are those of the open loop on the ICD bus) and the world as it ran, as an
@@ -43,12 +45,10 @@ from hil_sim.vehicle_frames import vehicle_scenario
 
 #: ``--profile`` names: the ICD bus and the two shipped cars.
 PROFILES: Final = {"icd": "icd", "toyota": "toyota_rav4_2017", "kona": "hyundai_kona_ev_2019"}
-#: The car plugin's default name (``module:function``; the campaign file may name another).
-VEHICLE_CONTROLLER: Final = "aebd.runtime.inprocess_vehicle:attach"
 #: The world as it ran is kept every this many ticks (10 ms).
 WORLD_EVERY: Final = 5
 
-VehicleAttach = Callable[[Mapping[str, can.BusABC], Mapping[str, object], str], Callable[[], None]]
+VehicleAttach = Callable[..., Callable[[], None]]
 
 
 def profile_name(name: str) -> str:
@@ -100,7 +100,6 @@ def run_loop(
     profile: str = "icd",
     closed: bool = False,
     controller: str = "aebd",
-    vehicle_controller: str = VEHICLE_CONTROLLER,
     sensor_period_s: float = 0.01,
     driver_params: DriverModelParams | None = None,
     db: AebDatabase | None = None,
@@ -126,12 +125,12 @@ def run_loop(
         else:
             for role in vehicle.channels:
                 pairs[role] = PairBus.pair(f"loop-{ep.name}-{role}")
-            attach = cast(VehicleAttach, load_controller(vehicle_controller))
-            pump = attach({r: p[1] for r, p in pairs.items()}, controller_doc, vehicle.name)
+            attach = cast(VehicleAttach, load_controller(controller))
+            pump = attach({r: p[1] for r, p in pairs.items()}, controller_doc, vehicle=vehicle.name)
             bus = Channels({r: p[0] for r, p in pairs.items()}, command_role(vehicle))
         log = run_lockstep(sim, bus, after_clock=pump, bus_name="pair", car=car)
     finally:
-        close = getattr(pump, "shutdown", None) if pump is not None else None
+        close = getattr(pump, "close", None) if pump is not None else None
         if callable(close):
             close()
         for a, b in pairs.values():
