@@ -3,10 +3,19 @@ runs the latency benchmark too"). A bounded run: the path works end to end (prob
 vcan0 are answered by the daemon's commands on vcan0); the figures are printed, never
 asserted. In the emulated guest they measure the emulator, not the daemon: the real
 figures come from ``bench/bench_latency.py --socketcan can0`` on the target host.
+
+It costs minutes in the emulated guest (two Python start-ups there), which the test
+command's QEMU chain cannot afford inside its 20-minute budget, so it runs on request:
+
+    python -m tools.vcan_bench run --env AEBD_VCAN_LATENCY=1 -- \
+        .venv/bin/pytest tests/vcan/test_latency_socketcan.py
+
+On a host with a kernel vcan0 (no guest) it always runs.
 """
 
 from __future__ import annotations
 
+import os
 import re
 import subprocess
 import sys
@@ -16,7 +25,13 @@ import pytest
 
 from .vcanlib import START_TIMEOUT_S
 
-pytestmark = pytest.mark.vcan
+pytestmark = [
+    pytest.mark.vcan,
+    pytest.mark.skipif(
+        Path("/run/vcan-bench").is_dir() and not os.environ.get("AEBD_VCAN_LATENCY"),
+        reason="costs minutes in the emulated guest: run with --env AEBD_VCAN_LATENCY=1",
+    ),
+]
 
 ROOT = Path(__file__).resolve().parents[2]
 #: in the emulated guest a frame costs ~200 us to decode (see test_daemon_socketcan.py)
