@@ -16,12 +16,6 @@ if [ "$(id -u)" = 0 ]; then
 fi
 
 status=0
-echo "== ruff check"
-.venv/bin/ruff check . || status=1
-echo "== ruff format --check"
-.venv/bin/ruff format --check . || status=1
-echo "== mypy"
-.venv/bin/mypy || status=1
 
 # What `pip install .` builds here ("compiled", or "pure: why"): the tests fail unless
 # .venv holds exactly that, imported from its site-packages (tests/test_native.py).
@@ -33,6 +27,14 @@ build=$(.venv/bin/python build_backend/aebd_build.py)
 # beside the rest (the whole run takes about the time of the longer of the two, not the
 # sum), their output printed when both are done. With arguments, one pytest run as given.
 qemu_tests=(tests/test_vcan_bench.py tests/test_systemd_bench.py)
+lint() {  # ruff (lint and format) and mypy, while the QEMU benches already run
+    echo "== ruff check"
+    .venv/bin/ruff check . || status=1
+    echo "== ruff format --check"
+    .venv/bin/ruff format --check . || status=1
+    echo "== mypy"
+    .venv/bin/mypy || status=1
+}
 qemu_pid=""
 if [ $# -eq 0 ]; then
     qemu_dir=$(mktemp -d "${TMPDIR:-/tmp}/aebd-qemu-tests.XXXXXX")
@@ -48,9 +50,11 @@ if [ $# -eq 0 ]; then
     qemu_pid=$!
     trap '[ -n "$qemu_pid" ] && kill -TERM -- "-$qemu_pid" 2>/dev/null' EXIT
     trap 'exit 130' INT TERM
+    lint
     echo "== pytest, .venv: $(.venv/bin/aebd --version)"
     .venv/bin/pytest --installed-build="${build%%:*}" "${qemu_tests[@]/#/--ignore=}" || status=1
 else
+    lint
     echo "== pytest, .venv: $(.venv/bin/aebd --version)"
     .venv/bin/pytest --installed-build="${build%%:*}" "$@" || status=1
 fi
