@@ -10,6 +10,14 @@ or a real car's through its profile (:mod:`aebd.runtime.vehicle_inputs`,
 changes are kept as events (:mod:`aebd.runtime.events`) for the loop to log. Live, lockstep
 and replay runs use it alike: the same frames at the same times give the same output
 frames, byte for byte.
+
+The stages and the core count time from the first time the cycle is given, in whole
+microseconds (:meth:`ControlCycle.core_time_s`), not in the caller's clock: the daemon's
+monotonic clock is an epoch time near 1.8e9 s, whose doubles are 0.24 us apart, and a log
+that stores times relative to its start (.asc) would otherwise replay with time differences
+0.2 us off the live run's, enough to move a commanded pressure across a 0.01 MPa step now
+and then. Counted from the run's own start, the same frames give the same outputs whatever
+the clock's origin. Events and the observer keep the caller's clock.
 """
 
 from __future__ import annotations
@@ -133,6 +141,17 @@ class ControlCycle:
         self._cycles = self._frames_in = self._tx = self._core_errors = 0
         #: called as ``observer(now_s, cycle)`` after every cycle (telemetry; None: nothing)
         self.observer: Callable[[float, ControlCycle], None] | None = None
+        #: the caller's time the core's clock counts from (the first one given; None: none yet)
+        self._origin_s: float | None = None
+
+    def core_time_s(self, now_s: float) -> float:
+        """``now_s`` (the caller's clock) as the stages and the core see it: seconds since
+        the first time given to this cycle, rounded to the microsecond (see the module
+        docstring). The first call sets the origin; :meth:`reset` clears it."""
+        origin = self._origin_s
+        if origin is None:
+            self._origin_s = origin = now_s
+        return round((now_s - origin) * 1_000_000) / 1_000_000
 
     @property
     def config(self) -> AebdConfig:
@@ -184,15 +203,16 @@ class ControlCycle:
         """Give one received frame (stamped ``now_s``, the caller's clock; from channel
         ``role``, which the ICD bus does not need) to the input stage."""
         self._frames_in += 1
-        return self._in.on_frame(frame, now_s, role)
+        return self._in.on_frame(frame, self.core_time_s(now_s), role)
 
     def run(self, now_s: float, send_status: bool, overruns: int) -> list[CanFrame]:
         """One control cycle at ``now_s``; AEB_BRAKE_CMD, then AEB_STATUS if ``send_status``
         (reporting ``overruns``, the loop's missed deadlines so far)."""
-        inputs = self._in.inputs(now_s)
+        t_s = self.core_time_s(now_s)
+        inputs = self._in.inputs(t_s)
         flags = inputs.fault_flags
         try:
-            state, out = self._step(self._params, self._state, inputs, now_s)
+            state, out = self._step(self._params, self._state, inputs, t_s)
         except Exception as err:
             self._core_errors += 1
             state = self._state
@@ -260,6 +280,7 @@ class ControlCycle:
         self.last_outputs = None
         self.last_inputs = None
         self.fault_flags = 0
+        self._origin_s = None
 
     def pop_events(self) -> list[CycleEvent]:
         """State and fault-flag changes since the last call, oldest first (at most the

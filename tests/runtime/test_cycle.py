@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import time
 import uuid
+from pathlib import Path
 
 import can
 
@@ -13,6 +14,7 @@ from aebd.config import AebdConfig
 from aebd.core.plausibility import PlausibilityFilter, PlausibilityParams, implausibility
 from aebd.core.types import Inputs
 from aebd.icd import FaultFlags, fault_names
+from aebd.logs import open_log
 from aebd.runtime.bus import open_bus
 from aebd.runtime.cycle import ControlCycle
 from aebd.runtime.monotonic import MonotonicLoop
@@ -20,6 +22,7 @@ from aebd.runtime.outputs import ttc_for_status
 from aebd.runtime.stop import StopFlag
 
 DB = load_database()
+DATA = Path(__file__).resolve().parents[1] / "data"
 R = 0.353
 
 
@@ -118,12 +121,48 @@ def test_status_carries_fault_flags_and_overruns_mod_256() -> None:
 
 
 def test_lead_sample_time_is_the_receive_time() -> None:
+    """... on the core's clock: seconds since the first time the cycle was given."""
     cycle = ControlCycle(AebdConfig(), DB)
     enc = Encoder(DB)
     f = enc.encode(RadarLead(True, 40.0, -3.0, 0.0))
+    cycle.run(1.0, False, 0)
     cycle.on_frame(f, 1.234)
     cycle.run(1.236, False, 0)
-    assert cycle.last_inputs is not None and cycle.last_inputs.lead_sample_time_s == 1.234
+    assert cycle.last_inputs is not None and cycle.last_inputs.lead_sample_time_s == 0.234
+    assert cycle.core_time_s(1.236) == 0.236
+    cycle.reset()  # a new run: a new origin
+    assert cycle.core_time_s(7.5) == 0.0 and cycle.core_time_s(7.502) == 0.002
+
+
+def _outputs_at(offset_us: int) -> tuple[list[float], list[bytes]]:
+    """The paper's FULL scenario as aebd recorded it, fed with every time moved by
+    ``offset_us``: the core's pressure each cycle and the command frames' bytes."""
+    cmd_id = DB.table(AebBrakeCmd).frame_id
+    cycle = ControlCycle(AebdConfig(), DB)
+    pressures: list[float] = []
+    sent: list[bytes] = []
+    for f in open_log(DATA / "paper_full_aebd.log.gz"):
+        t_s = (round(f.t_s * 1_000_000) + offset_us) / 1_000_000
+        if f.is_rx is not False:
+            cycle.on_frame(CanFrame(f.arbitration_id, f.data), t_s)
+        elif f.arbitration_id == cmd_id:
+            sent += [fr.data for fr in cycle.run(t_s, False, 0)]
+            assert cycle.last_outputs is not None
+            pressures.append(cycle.last_outputs.pressure_req_mpa)
+    return pressures, sent
+
+
+def test_the_outputs_do_not_depend_on_the_clocks_origin() -> None:
+    """The same frames at the same intervals give the same outputs, exactly, on a clock
+    from 0 (lockstep, an .asc's relative times) and on the daemon's epoch-based monotonic
+    clock near 1.8e9 s, whose doubles are 0.24 us apart (the core counts from the run's
+    first time, in whole microseconds). Without that the core's pressures differed in the
+    sixth decimal and a replayed .asc now and then in a 0.01 MPa step (CI, b10d789)."""
+    pressures, sent = _outputs_at(0)
+    assert len(pressures) > 2000 and max(pressures) >= 10.0  # the scenario ends in FULL
+    epoch_pressures, epoch_sent = _outputs_at(1_766_650_000_123_457)
+    assert epoch_pressures == pressures
+    assert epoch_sent == sent
 
 
 def _loop_on_virtual_bus() -> tuple[MonotonicLoop, can.BusABC, can.BusABC]:
