@@ -11,6 +11,11 @@
 #
 # The commands are read from the README's first ```sh block, so the check runs what the
 # README promises. Uncommitted changes are not in the clone: commit first.
+#
+# The project's shared whole drives (not shipped; tests skip without them) are found beside
+# a checkout (shared/vehicles/logs in it or a parent folder). A clone under /tmp is beside
+# none, so the folder this checkout finds is passed to it in AEBD_VEHICLE_LOGS: the clone
+# then runs the same tests as this checkout and CI.
 set -uo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 
@@ -32,6 +37,17 @@ commit=$(git -C "$here" rev-parse HEAD) || { echo "fresh_clone: $here is not a g
 if [ -n "$(git -C "$here" status --porcelain --untracked-files=no)" ]; then
     echo "fresh_clone: warning: uncommitted changes are not in the clone" >&2
 fi
+if [ -z "${AEBD_VEHICLE_LOGS:-}" ]; then
+    d=$here
+    while [ "$d" != / ]; do
+        if [ -d "$d/shared/vehicles/logs" ]; then
+            export AEBD_VEHICLE_LOGS="$d/shared/vehicles/logs"
+            break
+        fi
+        d=$(dirname "$d")
+    done
+fi
+echo "== shared vehicle logs: ${AEBD_VEHICLE_LOGS:-none (the tests that need them skip)}"
 dir=$(mktemp -d "$parent/aebd-fresh.XXXXXX")
 echo "== fresh clone of ${commit:0:12} into $dir"
 git clone -q --no-hardlinks "$here" "$dir/aebd" && git -C "$dir/aebd" checkout -q "$commit" || exit 2

@@ -4,8 +4,10 @@ what changed) through ``aebd replay --vehicle toyota_rav4_2017`` (docs/tracks.md
 "Consistency"; docs/algorithm.md 5.1).
 
 The log is the project's shared vehicle data, not shipped: these tests skip without it. On
-the drive as logged aebd brakes only at its very end (partial braking from 57.45 s, up to
-1.54 MPa, a real approach), so the windows checked here end before 57 s.
+the drive as logged aebd brakes never: at its very end (a real approach, 24-28 m closing
+at 3-4 m/s) it warns (FCW from 58.0 s) and the activation gate (docs/algorithm.md 11) holds
+the partial braking the bare TTC* rule would start at 57.45 s. The windows checked here end
+before 57 s.
 """
 
 from __future__ import annotations
@@ -94,17 +96,17 @@ def test_the_drive_as_logged_brakes_only_at_its_end(
     perturbed: Callable[..., tuple[Rows, Any]],
 ) -> None:
     """The reference: the lead's slot rewritten with its own values (a copy byte for byte:
-    the tool re-encodes exactly) leaves aebd in STANDBY until the drive's own approach at
-    57.45 s."""
+    the tool re-encodes exactly) leaves aebd in STANDBY with no pressure for the whole
+    minute, with a warning only in the drive's own approach at its end."""
     assert LOG is not None
     rows, side = perturbed("same", [{**GLITCH, "slot": 7, "t_s": 30.0, "gap_m": 31.59,
                                      "rel_speed_mps": -2.625}])  # fmt: skip
     frame = side["perturbations"][0]["frames"][0]
     assert frame["before"] == frame["after"] == "217#EB18AEFFC1F971FC"
     assert side["lines_changed"] == 0 and side["target_sha256"] == side["source_sha256"]
-    before = [r for r in rows if r["t"] < OWN_BRAKING_S]
-    assert {r["state"] for r in before} == {"STANDBY"} and max(r["p"] for r in before) == 0.0
-    assert next(r for r in rows if r["state"] == "PARTIAL_RECOVERY")["t"] > OWN_BRAKING_S
+    assert {r["state"] for r in rows} == {"STANDBY"} and max(r["p"] for r in rows) == 0.0
+    warned = [r["t"] for r in rows if r["fcw"] == "1"]
+    assert warned and min(warned) > OWN_BRAKING_S
 
 
 def test_one_corrupted_frame_of_the_car_ahead_commands_nothing(
