@@ -128,8 +128,35 @@ def _eval_ramp(params: ControllerParams, k: _Tick, ramp: Cubic, t0_s: float, now
 
 
 def _start_ramp(params: ControllerParams, st: ControllerState, k: _Tick, now_s: float) -> None:
-    start = extrapolate(st.pressure_1_mpa, st.pressure_2_mpa)
+    start, _ = _extrapolated(params, st, st.pressure_1_mpa, st.pressure_2_mpa, now_s)
     _eval_ramp(params, k, _release_cubic(params, start), now_s, now_s)
+
+
+#: how far from control_period_s both of the last two steps may be for Eq. 11's grid form
+_GRID_TOL_S: Final = 1e-6
+
+
+def _extrapolated(
+    params: ControllerParams, st: ControllerState, last: float, before_last: float, now_s: float
+) -> tuple[float, float]:
+    """(value at ``now_s``, rate) of a quantity from its values at the last two cycles (Eq.
+    11-12's extrapolation), on the cycles' own times.
+
+    On the 2 ms grid (both steps within 1 us of ``control_period_s``, or before the second
+    cycle) this is Eq. 11 as written, ``2 P(t0 - dt) - P(t0 - 2 dt)`` with the rate
+    ``(P(t0 - dt) - P(t0 - 2 dt)) / dt``, bit for bit what it always was. On irregular
+    cycles (the event-triggered loop, issue 28) the rate is the difference over the time
+    between the last two cycles and the value that rate carried on to ``now_s``.
+    """
+    period = params.algorithm.control_period_s
+    step_1 = st.last_now_s - st.prev_now_s
+    step_0 = now_s - st.last_now_s
+    if not (step_1 > 0.0 and step_0 >= 0.0) or (
+        abs(step_1 - period) <= _GRID_TOL_S and abs(step_0 - period) <= _GRID_TOL_S
+    ):
+        return extrapolate(last, before_last), (last - before_last) / period
+    rate = (last - before_last) / step_1
+    return last + rate * step_0, rate
 
 
 def _eval_plan(params: ControllerParams, k: _Tick, plan: RecoveryPlan, now_s: float) -> None:
@@ -158,6 +185,30 @@ def _eval_plan(params: ControllerParams, k: _Tick, plan: RecoveryPlan, now_s: fl
     k.state, k.reason = RECOVERY, "ttc<ttc_brake"
 
 
+def _may_escalate(params: ControllerParams, inputs: Inputs, full_allowed: bool) -> bool:
+    """Whether the partial_max rule may start FULL this cycle: the rule is on
+    (``partial_max_decel_mps2`` > 0), the activation gate lets FULL start, and the ego is
+    closing. Not closing (the relative speed positive, TTC* finite through the relative
+    acceleration alone) is FULL's exit rule, so a FULL started there would end on the next
+    cycle (docs/algorithm.md 10.7): the plan brakes instead."""
+    return (
+        params.estimator.partial_max_decel_mps2 > 0.0
+        and full_allowed
+        and (inputs.rel_speed_mps <= 0.0)
+    )
+
+
+def _beyond_partial(params: ControllerParams, plan: RecoveryPlan) -> bool:
+    """Whether ``plan`` needs more than partial braking: its end pressure means more ego
+    deceleration (``4 G P / (m r)``) than ``partial_max_decel_mps2``. Such a recovery is an
+    emergency (section 2.3: "the partial braking ... could not perform a rapid enough
+    recovery")."""
+    veh = params.vehicle
+    p_end = plan.pressure.value(plan.pressure.duration_s)
+    decel = veh.brake_torque_nm_per_mpa * p_end / (veh.mass_kg * veh.rolling_radius_m)
+    return decel > params.estimator.partial_max_decel_mps2
+
+
 def _new_plan(
     params: ControllerParams,
     st: ControllerState,
@@ -169,10 +220,10 @@ def _new_plan(
     history: LeadHistory,
     full_allowed: bool = True,
 ) -> None:
-    """A new recovery plan; ``full_allowed``: whether the activation gate lets FULL start
-    (the partial_max rule below is a way into FULL too)."""
+    """A new recovery plan (section 3, 10.3-10.4), or FULL where it needs more than partial
+    braking (:func:`_beyond_partial`; ``full_allowed``: whether the activation gate lets
+    FULL start)."""
     alg = params.algorithm
-    r0 = max_rate = 0.0
     if k.lead_accel == k.lead_accel:
         # Filtered path: the estimator's lead acceleration, held (its model); the start and
         # the jerk budget of docs/algorithm.md 10.4.
@@ -180,7 +231,7 @@ def _new_plan(
         lo, hi = alg.lead_accel_min_mps2, alg.lead_accel_max_mps2
         a_l = lo if a_l < lo else (hi if a_l > hi else a_l)
         lead = LeadExtrapolation(a_l, 0.0, 0.0, lo, hi)
-        p0, r0, max_rate = _plan_start(params, st, True)
+        p0, r0, max_rate = _plan_start(params, st, True, now_s)
     else:
         lead = fit_lead(
             history,
@@ -191,7 +242,7 @@ def _new_plan(
             bounded=alg.bounded_lead_fit,
             braking_ramp=alg.lead_braking_ramp,
         )
-        p0, r0, max_rate = _plan_start(params, st, False)
+        p0, r0, max_rate = _plan_start(params, st, False, now_s)
     plan = plan_recovery(
         params,
         now_s,
@@ -207,24 +258,15 @@ def _new_plan(
         r0,
         max_rate,
     )
-    cap = params.estimator.partial_max_decel_mps2
-    if cap > 0.0 and full_allowed and inputs.rel_speed_mps <= 0.0:
-        # A recovery that needs more than partial braking is an emergency (section 2.3:
-        # "the partial braking ... could not perform a rapid enough recovery"), where FULL
-        # can be: closing. Not closing (the relative speed positive, TTC* finite through the
-        # relative acceleration alone) is FULL's exit rule, so a FULL started there would end
-        # on the next cycle (docs/algorithm.md 10.7): the plan brakes instead.
-        veh = params.vehicle
-        p_end = plan.pressure.value(plan.pressure.duration_s)
-        if veh.brake_torque_nm_per_mpa * p_end / (veh.mass_kg * veh.rolling_radius_m) > cap:
-            _full(params, k)
-            k.reason = "recovery>partial_max"
-            return
+    if _may_escalate(params, inputs, full_allowed) and _beyond_partial(params, plan):
+        _full(params, k)
+        k.reason = "recovery>partial_max"
+        return
     _eval_plan(params, k, plan, now_s)
 
 
 def _plan_start(
-    params: ControllerParams, st: ControllerState, filtered: bool
+    params: ControllerParams, st: ControllerState, filtered: bool, now_s: float
 ) -> tuple[float, float, float]:
     """(P(t0), P'(t0), the jerk budget as a pressure rate) of a new plan.
 
@@ -238,13 +280,12 @@ def _plan_start(
     if est.rate_continuous_plans:
         # FULL and STANDBY record the pressure the hydraulics build under their step
         # command (:func:`_hydraulic_pressure`), so this is the actual pressure's too
-        p0 = extrapolate(st.pressure_1_mpa, st.pressure_2_mpa)
-        r0 = (st.pressure_1_mpa - st.pressure_2_mpa) / params.algorithm.control_period_s
+        p0, r0 = _extrapolated(params, st, st.pressure_1_mpa, st.pressure_2_mpa, now_s)
     elif filtered:
-        p0 = extrapolate(st.command_1_mpa, st.command_2_mpa)
+        p0, _ = _extrapolated(params, st, st.command_1_mpa, st.command_2_mpa, now_s)
         r0 = 0.0
     else:
-        p0 = extrapolate(st.pressure_1_mpa, st.pressure_2_mpa)
+        p0, _ = _extrapolated(params, st, st.pressure_1_mpa, st.pressure_2_mpa, now_s)
         r0 = 0.0
     veh = params.vehicle
     gain = veh.brake_torque_nm_per_mpa
@@ -504,6 +545,7 @@ def _step(
         k.drive_torque_nm,
         k.drive_torque_rate_nmps,
         lead_inputs,
+        st.last_now_s,
     )
     out = Outputs(k.p_cmd, mode != AebMode.NONE, mode, k.state, ttc_s, fcw, k.reason)
     return new, out

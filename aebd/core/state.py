@@ -36,6 +36,9 @@ class ControllerState:
       feed-forward, docs/algorithm.md 10.4).
     - ``lead_inputs``: the inputs with the lead the estimator made of them, as this cycle
       used them (None while it is bypassed or there is no lead): for traces.
+    - ``prev_now_s``: the time of the last-but-one cycle (``nan`` before the second), so
+      that the extrapolations of Eq. 11-12 from the last two cycles' values use the
+      cycles' own times, not the 2 ms grid (the event-triggered loop, issue 28).
     """
 
     state: AebState
@@ -60,6 +63,7 @@ class ControllerState:
     drive_torque_1_nm: float = math.nan
     drive_torque_rate_nmps: float = 0.0
     lead_inputs: Inputs | None = None
+    prev_now_s: float = math.nan
 
     def __init__(
         self,
@@ -85,6 +89,7 @@ class ControllerState:
         drive_torque_1_nm: float = math.nan,
         drive_torque_rate_nmps: float = 0.0,
         lead_inputs: Inputs | None = None,
+        prev_now_s: float = math.nan,
     ) -> None:
         object.__setattr__(self, "state", state)
         object.__setattr__(self, "reason", reason)
@@ -108,6 +113,7 @@ class ControllerState:
         object.__setattr__(self, "drive_torque_1_nm", drive_torque_1_nm)
         object.__setattr__(self, "drive_torque_rate_nmps", drive_torque_rate_nmps)
         object.__setattr__(self, "lead_inputs", lead_inputs)
+        object.__setattr__(self, "prev_now_s", prev_now_s)
 
 
 def initial_state(params: ControllerParams) -> ControllerState:

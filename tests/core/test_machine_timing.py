@@ -254,3 +254,21 @@ def test_time_backwards_is_a_fault_for_one_tick() -> None:
     assert state.lead_history.times_s == ()  # samples stamped on the old clock are dropped
     state, out = step(params, state, replace(CLEAR, lead_sample_time_s=0.502), 0.502)
     assert out.state == S.STANDBY
+
+
+def test_eq11_extrapolation_uses_the_cycles_own_times() -> None:
+    """Eq. 11-12's start values from the last two cycles: on the 2 ms grid the paper's
+    ``2 P1 - P2`` bit for bit; on irregular cycles (the event-triggered loop) a pressure
+    rising linearly in time is carried on exactly, whatever the steps."""
+    from aebd.core.machine import _extrapolated
+    from aebd.core.params import ControllerParams
+
+    params = ControllerParams()
+    st = replace(initial_state(params), last_now_s=1.002, prev_now_s=1.0)
+    assert _extrapolated(params, st, 0.7, 0.6, 1.004) == (2 * 0.7 - 0.6, (0.7 - 0.6) / 0.002)
+    # 3 MPa/s: 0.6 MPa at 1.0 s, 0.6021 at 1.0007 s; then 1.3 ms on
+    st = replace(initial_state(params), last_now_s=1.0007, prev_now_s=1.0)
+    p0, r0 = _extrapolated(params, st, 0.6021, 0.6, 1.002)
+    assert r0 == pytest.approx(3.0, rel=1e-9) and p0 == pytest.approx(0.606, abs=1e-12)
+    # before the second cycle: the grid form
+    assert _extrapolated(params, initial_state(params), 0.2, 0.1, 0.5) == (2 * 0.2 - 0.1, 50.0)

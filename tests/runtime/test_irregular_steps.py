@@ -155,13 +155,18 @@ def pressure_at(ref: Run, t: float) -> float:
     return a.pressure_req_mpa * (1.0 - w) + b.pressure_req_mpa * w
 
 
-def max_rate(out: Run) -> float:
-    """The fastest change of the requested pressure within a state (MPa/s)."""
-    return max(
-        abs(b.pressure_req_mpa - a.pressure_req_mpa) / (tb - ta)
-        for (ta, a), (tb, b) in itertools.pairwise(out)
-        if a.state is b.state
-    )
+def max_change(out: Run, window_s: float = TICK_S) -> float:
+    """The largest change of the requested pressure within ``window_s`` inside one state
+    (MPa): "no faster" measured per 2 ms, so that a step the command makes by design (a
+    plan from rest starts at its lag compensation, docs/algorithm.md 10.6) counts as the
+    step it is, not as a rate that grows as the cycle before it shortens."""
+    best = 0.0
+    for i, (ta, a) in enumerate(out):
+        for tb, b in out[i + 1 :]:
+            if tb - ta > window_s + 1e-9 or b.state is not a.state:
+                break
+            best = max(best, abs(b.pressure_req_mpa - a.pressure_req_mpa))
+    return best
 
 
 CASES = [
@@ -173,10 +178,13 @@ CASES = [
     pytest.param(braking_to_full, 2.4, {"algorithm": {"profile": "paper"}}, id="partial-to-full"),
 ]
 
-#: Known, not fixed (issue 28's note): a plan's starting pressure rate is differenced over
-#: the last two cycles as if they were control_period_s apart (machine._plan_start), so on
-#: jittered cycles the filtered path's rate-continuous start can be steeper than on the grid.
-KNOWN = {("jitter", "filtered"): "plan start rate assumes 2 ms cycles (machine._plan_start)"}
+#: Known, not fixed: none. (Until 2026-12-25 the filtered case on jittered cycles was a
+#: strict xfail, put down to a plan's start extrapolated as if the last two cycles were
+#: control_period_s apart. That was real (machine._extrapolated now uses the cycles' times:
+#: the worst pressure difference went from 0.0011 to 0.0009 MPa) but not what failed: the
+#: check divided the plan's designed start step, 0.05 MPa, by a 1.7 ms cycle. It now
+#: measures the largest change per 2 ms.)
+KNOWN: dict[tuple[str, str], str] = {}
 
 
 @pytest.mark.parametrize(("lead", "seconds", "doc"), CASES)
@@ -210,4 +218,4 @@ def test_timers_plans_and_ramps_last_the_same_seconds(
     far = [(t, o) for t, o in out if all(abs(t - c) > 0.005 for c in changes)]
     worst = max(abs(o.pressure_req_mpa - pressure_at(ref, t)) for t, o in far)
     assert worst <= PRESSURE_TOL_MPA
-    assert max_rate(out) <= 1.05 * max_rate(ref) + 0.1
+    assert max_change(out) <= 1.05 * max_change(ref) + 0.001
