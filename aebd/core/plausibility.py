@@ -10,10 +10,14 @@ Checks, only on messages that are currently fresh (a stale message is its own fa
   >= ``hard_decel_mps2``: wheels legitimately slip, up to locking, under full braking) nor
   accelerating hard (>= ``hard_accel_mps2``: wheel spin).
 
-The verdict is debounced in cycles (:class:`PlausibilityFilter`): ``debounce_cycles``
-consecutive implausible cycles set the bit, as many plausible cycles clear it. With the
-defaults (5 cycles at 2 ms) the bit follows the data within 10 ms, well inside the ICD's
-100 ms.
+The verdict is debounced (:class:`PlausibilityFilter`): an implausibility that holds over
+``debounce_cycles`` control periods (from the first cycle that sees it to one
+``debounce_cycles - 1`` periods later, less half a period for the clock's rounding) sets
+the bit; a plausibility that holds as long clears it. On the 2 ms grid that is
+``debounce_cycles`` consecutive cycles, as it always was; on the event-triggered loop's
+irregular cycles (issue 28: up to 4,000 a second under a flood of radar samples) it is the
+same time, not fewer milliseconds. With the defaults (5 periods of 2 ms) the bit follows
+the data within 10 ms, well inside the ICD's 100 ms.
 """
 
 from __future__ import annotations
@@ -112,25 +116,29 @@ def implausibility(
 
 
 class PlausibilityFilter:
-    """Debounce of :func:`implausibility`, counted in control cycles (deterministic)."""
+    """Debounce of :func:`implausibility` in time: see the module docstring. Deterministic:
+    the time is the cycle's ``now_s``."""
 
-    __slots__ = ("_count", "_params", "active", "reason")
+    __slots__ = ("_hold_s", "_since_s", "active", "reason")
 
-    def __init__(self, params: PlausibilityParams) -> None:
-        self._params = params
-        self._count = 0
+    def __init__(self, params: PlausibilityParams, control_period_s: float = 0.002) -> None:
+        # the n-th cycle of the grid, half a period of tolerance for the clock's rounding
+        self._hold_s = (params.debounce_cycles - 1 - 0.5) * control_period_s
+        self._since_s = math.nan  # first cycle whose verdict differs from the bit (nan: none)
         self.active = False
         self.reason: str | None = None  # last implausibility seen (kept while active)
 
-    def update(self, reason: str | None) -> bool:
-        """Feed one cycle's verdict; return whether bit 6 is set for this cycle."""
+    def update(self, reason: str | None, now_s: float) -> bool:
+        """Feed one cycle's verdict at ``now_s``; return whether bit 6 is set for it."""
         if (reason is not None) != self.active:
-            self._count += 1
-            if self._count >= self._params.debounce_cycles:
+            since = self._since_s
+            if since != since or now_s < since:  # the first such cycle (or time went back)
+                self._since_s = since = now_s
+            if now_s - since >= self._hold_s:
                 self.active = not self.active
-                self._count = 0
+                self._since_s = math.nan
         else:
-            self._count = 0
+            self._since_s = math.nan
         if reason is not None:
             self.reason = reason
         return self.active

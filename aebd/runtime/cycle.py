@@ -127,6 +127,7 @@ class ControlCycle:
                 config.plausibility,
                 config.controller.vehicle.rolling_radius_m,
                 config.lead_consistency,
+                config.controller.algorithm.control_period_s,
             )
             self._out: OutputStageLike = OutputStage(db)
         else:

@@ -64,6 +64,7 @@ class InputStage:
     __slots__ = (
         "_lead_params",
         "_params",
+        "_period_s",
         "_plausibility",
         "_radius_m",
         "frames_accepted",
@@ -79,13 +80,15 @@ class InputStage:
         plausibility: PlausibilityParams,
         rolling_radius_m: float,
         lead_consistency: LeadConsistencyParams | None = None,
+        control_period_s: float = 0.002,
     ) -> None:
         self.monitor = RxMonitor(db, radar_period_s=radar_period_s)
+        self._period_s = control_period_s  # the plausibility debounce's period
         self._lead_params = lead_consistency or LeadConsistencyParams()
         self.lead_track: LeadTrack = EMPTY_TRACK
         self._params = plausibility
         self._radius_m = rolling_radius_m
-        self._plausibility = PlausibilityFilter(plausibility)
+        self._plausibility = PlausibilityFilter(plausibility, self._period_s)
         self.frames_accepted = 0
         #: radar samples completed so far: each accepted RADAR_LEAD (the event trigger)
         self.radar_samples = 0
@@ -157,7 +160,7 @@ class InputStage:
         out_of_range = mon.pop_out_of_range()  # a discarded frame's values: implausible too
         if reason is None and out_of_range is not None:
             reason = f"out_of_range:{out_of_range}"
-        if self._plausibility.update(reason):
+        if self._plausibility.update(reason, now_s):
             inputs = replace(inputs, fault_flags=flags | _IMPLAUSIBLE)
         return inputs
 
@@ -173,7 +176,7 @@ class InputStage:
         """Forget every input (time went backwards: a new run)."""
         self.monitor.reset()
         self.lead_track = EMPTY_TRACK
-        self._plausibility = PlausibilityFilter(self._params)
+        self._plausibility = PlausibilityFilter(self._params, self._period_s)
 
     def reconfigure(
         self,
@@ -187,4 +190,4 @@ class InputStage:
             self._lead_params = lead_consistency
         self._params = plausibility
         self._radius_m = rolling_radius_m
-        self._plausibility = PlausibilityFilter(plausibility)
+        self._plausibility = PlausibilityFilter(plausibility, self._period_s)

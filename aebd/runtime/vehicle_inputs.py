@@ -103,8 +103,10 @@ class VehicleInputStage:
         selector: TrackSelectorParams | None = None,
         lead_filter: LeadFilterParams | None = None,
         lead_consistency: LeadConsistencyParams | None = None,
+        control_period_s: float = 0.002,
     ) -> None:
         self.codec = codec
+        self._period_s = control_period_s  # the plausibility debounce's period
         self._lead_params = lead_consistency or LeadConsistencyParams()
         profile = codec.profile
         self._transmitting = transmitting
@@ -138,7 +140,7 @@ class VehicleInputStage:
     def reset(self) -> None:
         """Forget every input (time went backwards: a new run)."""
         self.receiver = ProfileReceiver(self.codec, transmitting=self._transmitting)
-        self._plausibility = PlausibilityFilter(self._params)
+        self._plausibility = PlausibilityFilter(self._params, self._period_s)
         self._selector: TrackSelectorState = INITIAL_SELECTOR_STATE
         self.selection: LeadSelection | None = None
         # ((frames accepted, flags, lead), inputs, implausibility reason) of the last cycle
@@ -332,7 +334,7 @@ class VehicleInputStage:
             inputs = self._build(flags, lead)
             reason = implausibility(inputs, flags & STALE_MASK, self._radius_m, self._params)
             self._last = (key, inputs, reason)
-        if self._plausibility.update(reason):
+        if self._plausibility.update(reason, now_s):
             inputs = replace(inputs, fault_flags=flags | _IMPLAUSIBLE)
         return inputs
 
@@ -377,7 +379,7 @@ class VehicleInputStage:
         if lead_consistency is not None:
             self._lead_params = lead_consistency
         self._params = plausibility
-        self._plausibility = PlausibilityFilter(plausibility)
+        self._plausibility = PlausibilityFilter(plausibility, self._period_s)
         self._last = None  # the reason depends on the margins
 
 

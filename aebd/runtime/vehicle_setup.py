@@ -55,6 +55,7 @@ def vehicle_stages(
         config.plausibility,
         transmitting=transmitting,
         lead_consistency=config.lead_consistency,
+        control_period_s=config.controller.algorithm.control_period_s,
     )
     return inputs, VehicleOutputStage(codec, db, icd_status=bus_clock)
 

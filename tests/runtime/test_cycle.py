@@ -92,9 +92,23 @@ def test_plausibility_checks() -> None:
 
 def test_plausibility_debounce() -> None:
     f = PlausibilityFilter(PlausibilityParams(debounce_cycles=3))
-    seq = [f.update("x") for _ in range(3)] + [f.update(None) for _ in range(3)]
-    assert seq == [False, False, True, True, True, False]
-    assert [f.update(r) for r in ("x", None, "x", None)] == [False] * 4  # glitches ignored
+    verdicts = ["x"] * 3 + [None] * 3 + ["x", None, "x", None]
+    seq = [f.update(r, 0.002 * k) for k, r in enumerate(verdicts)]
+    # on the 2 ms grid: three consecutive cycles set it, three clear it; glitches ignored
+    assert seq == [False, False, True, True, True, False] + [False] * 4
+
+
+def test_plausibility_debounce_is_time_not_cycles() -> None:
+    """On the event-triggered loop's cycles (0.25 ms apart under a flood of samples) the
+    bit needs the same 8 ms of implausibility as 5 cycles on the grid, not 5 cycles."""
+    f = PlausibilityFilter(PlausibilityParams(debounce_cycles=5))
+    times = [0.00025 * k for k in range(40)]
+    seq = [f.update("x", t) for t in times]
+    first = times[seq.index(True)]
+    assert 0.007 <= first <= 0.008 and not any(seq[:5])
+    # a slower control period scales it
+    g = PlausibilityFilter(PlausibilityParams(debounce_cycles=5), control_period_s=0.01)
+    assert [g.update("x", 0.01 * k) for k in range(5)] == [False] * 4 + [True]
 
 
 def test_shutdown_frames_are_a_zero_command() -> None:
