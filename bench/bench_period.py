@@ -94,6 +94,11 @@ def main(argv: list[str] | None = None) -> int:
     trace: array[int] = array("q")
     starts: array[int] = array("q")
     sensor_late: array[int] = array("q")  # the sensor thread's own wake-ups (radar)
+    # radar: each cycle's wall and thread-CPU duration, and the overrun count after it
+    # (what explains a gap the spin does not: the cycle before it ran past its deadline)
+    cycle_wall: array[int] = array("q")
+    cycle_cpu: array[int] = array("q")
+    overruns_after: array[int] = array("q")
     t_stop = [float("inf")]
     n_cycles = n_cycles if args.trigger == "tick" else 1 << 62
 
@@ -113,6 +118,8 @@ def main(argv: list[str] | None = None) -> int:
             send(DriverInput(False, True))
 
     def on_cycle(cycles: int, overruns: int) -> None:
+        if args.trigger == "radar":
+            overruns_after.append(overruns)
         if cycles >= n_cycles or (args.trigger == "radar" and time.monotonic() >= t_stop[0]):
             stop.set()  # radar: by time (event cycles come on top of the regular ones)
         if not args.no_traffic and args.trigger == "tick":
@@ -155,9 +162,14 @@ def main(argv: list[str] | None = None) -> int:
     else:
         orig_cycle = loop._cycle
 
+        thread_ns = time.thread_time_ns
+
         def one_cycle(send_status: bool) -> None:
-            starts.append(time.monotonic_ns())
+            t0, c0 = time.monotonic_ns(), thread_ns()
+            starts.append(t0)
             orig_cycle(send_status)
+            cycle_cpu.append(thread_ns() - c0)
+            cycle_wall.append(time.monotonic_ns() - t0)
 
         loop._cycle = one_cycle  # type: ignore[method-assign]
     sender = None
@@ -209,6 +221,23 @@ def main(argv: list[str] | None = None) -> int:
             f"    of those, {spun_late} began more than the spin margin behind their deadline: "
             "the loop was spinning and the host did not run it (the host's stalls)"
         )
+        # the others: the cycle before ended after its next deadline (an overrun)?
+        for i in range(1, min(len(starts), len(overruns_after), len(cycle_wall))):
+            gap = starts[i] - starts[i - 1]
+            if gap <= 2_200_000 or trace[i] > args.spin_margin_us * 1000:
+                continue
+            ran_over = overruns_after[i - 1] > (overruns_after[i - 2] if i >= 2 else 0)
+            print(
+                f"    gap {gap / 1e6:.2f} ms before cycle {i}: the cycle before took "
+                f"{cycle_wall[i - 1] / 1e6:.2f} ms of wall time and "
+                f"{cycle_cpu[i - 1] / 1e6:.2f} ms of its thread's CPU"
+                + (
+                    " and ran past its next deadline (a missed deadline; wall far above CPU: "
+                    "the host did not run it mid-cycle)"
+                    if ran_over
+                    else ", no deadline missed"
+                )
+            )
         sl = sorted(sensor_late)
         if sl:
             print(

@@ -26,7 +26,7 @@ SOURCES = {
 #: issue 26's acceptance on the default configuration: (scenario, key, test, text)
 ACCEPTANCE: tuple[tuple[str, str, str, str], ...] = (
     ("paper_full", "partial_first_pressure_s", "<= 0.1", "pressure within 0.1 s of partial"),
-    ("paper_full", "first_full_s", "<= 1.042", "FULL no later than the seed's (+1 cycle)"),
+    ("paper_full", "first_full_s", "<= seed", "FULL no later than the seed's"),
     ("paper_full", "collision", "== False", "no collision"),
     ("paper_full", "full_release_s", "~ 2.31 +- 0.5", "FULL released near the paper's"),
     ("paper_full", "gap_lost_full_m", "~ 2.4 +- 1.0", "gap lost near the paper's"),
@@ -40,7 +40,11 @@ def _cell(value: Any) -> str:
     return cell(value, 4)
 
 
-def _met(value: Any, test: str) -> bool:
+def _met(value: Any, test: str, seed: Any = None) -> bool:
+    """Whether ``value`` passes ``test``; ``"<= seed"`` compares with ``seed``, the same
+    key of the ``profile = "paper"`` run (not met where that run is missing)."""
+    if test == "<= seed":
+        return value is not None and seed is not None and float(value) <= float(seed) + 1e-9
     if test == "is None":
         return value is None
     if test == "== False":
@@ -92,12 +96,13 @@ def summary(out: Path) -> str:
         "|---|---|---|---|---|",
     ]
     for scenario, key, test, text in ACCEPTANCE:
-        rep = default.get(scenario)
+        rep, seed_rep = default.get(scenario), seed.get(scenario)
         value = rep.get(key) if rep else None
-        ok = rep is not None and _met(value, test)
-        lines.append(
-            f"| {scenario} | {text} ({test}) | `{key}` | {_cell(value)} | {'yes' if ok else 'NO'} |"
-        )
+        seed_value = seed_rep.get(key) if seed_rep else None
+        ok = rep is not None and _met(value, test, seed_value)
+        shown = test.replace("seed", f"the seed's {_cell(seed_value)}")
+        verdict = "yes" if ok else "NO"
+        lines.append(f"| {scenario} | {text} ({shown}) | `{key}` | {_cell(value)} | {verdict} |")
     lines += ["", "## Brake commands (SHA-256 of every AEB_BRAKE_CMD payload)", ""]
     for s in SCENARIOS:
         a, b = default.get(s), seed.get(s)
