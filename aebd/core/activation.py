@@ -54,11 +54,15 @@ class ActivationParams:
     full_min_decel_mps2: float = 3.0
     fcw_reaction_s: float = 1.5
     fcw_min_decel_mps2: float = 2.5
+    #: How long TTC* and the warning's test must hold, without a break, before the warning
+    #: rises (s; 0: at once, the default). A candidate against the short warnings of the
+    #: estimated car paths (docs/naturalistic.md); braking because of TTC* warns at once.
+    fcw_confirm_s: float = 0.0
 
     def __post_init__(self) -> None:
         s = "activation"
         finite_fields(s, self)
-        for name in ("system_delay_s", "fcw_reaction_s"):
+        for name in ("system_delay_s", "fcw_reaction_s", "fcw_confirm_s"):
             value = getattr(self, name)
             require(s, name, value, 0.0 <= value <= 3.0, "must be in [0, 3]")
         for name in ("partial_min_decel_mps2", "full_min_decel_mps2", "fcw_min_decel_mps2"):

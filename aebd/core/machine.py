@@ -507,11 +507,21 @@ def _step(
             else:
                 slope = _ttc_slope(alg.ttc_max_s, ttc_rec)
             _zones(params, st, k, inputs, now_s, ttc_s, slope, history, gate)
-    # Forward collision warning: TTC* below ttc_fcw or braking because of TTC*, held.
+    # Forward collision warning: TTC* below ttc_fcw (held for fcw_confirm_s) or braking
+    # because of TTC*, then held for fcw_min_on_s.
     fcw = False
     fcw_since = _NAN
+    fcw_cond_since = _NAN
     if k.fcw_allowed:
-        if (ttc_s < alg.ttc_fcw_s and gate.fcw) or k.state == RECOVERY or k.state == FULL:
+        warn = ttc_s < alg.ttc_fcw_s and gate.fcw
+        if warn:
+            since = st.fcw_cond_since_s
+            fcw_cond_since = since if since == since else now_s
+            confirm = params.activation.fcw_confirm_s
+            warn = confirm <= 0.0 or (
+                now_s - fcw_cond_since >= confirm - 0.5 * alg.control_period_s
+            )
+        if warn or k.state == RECOVERY or k.state == FULL:
             fcw = True
             fcw_since = st.fcw_since_s if st.fcw else now_s
         elif st.fcw and now_s - st.fcw_since_s < alg.fcw_min_on_s - 0.5 * alg.control_period_s:
@@ -546,6 +556,7 @@ def _step(
         k.drive_torque_rate_nmps,
         lead_inputs,
         st.last_now_s,
+        fcw_cond_since,
     )
     out = Outputs(k.p_cmd, mode != AebMode.NONE, mode, k.state, ttc_s, fcw, k.reason)
     return new, out

@@ -39,6 +39,8 @@ class ControllerState:
     - ``prev_now_s``: the time of the last-but-one cycle (``nan`` before the second), so
       that the extrapolations of Eq. 11-12 from the last two cycles' values use the
       cycles' own times, not the 2 ms grid (the event-triggered loop, issue 28).
+    - ``fcw_cond_since_s``: since when TTC* and the warning's test have held without a
+      break (``nan``: not now), for ``activation.fcw_confirm_s``.
     """
 
     state: AebState
@@ -64,6 +66,7 @@ class ControllerState:
     drive_torque_rate_nmps: float = 0.0
     lead_inputs: Inputs | None = None
     prev_now_s: float = math.nan
+    fcw_cond_since_s: float = math.nan
 
     def __init__(
         self,
@@ -90,6 +93,7 @@ class ControllerState:
         drive_torque_rate_nmps: float = 0.0,
         lead_inputs: Inputs | None = None,
         prev_now_s: float = math.nan,
+        fcw_cond_since_s: float = math.nan,
     ) -> None:
         object.__setattr__(self, "state", state)
         object.__setattr__(self, "reason", reason)
@@ -114,6 +118,7 @@ class ControllerState:
         object.__setattr__(self, "drive_torque_rate_nmps", drive_torque_rate_nmps)
         object.__setattr__(self, "lead_inputs", lead_inputs)
         object.__setattr__(self, "prev_now_s", prev_now_s)
+        object.__setattr__(self, "fcw_cond_since_s", fcw_cond_since_s)
 
 
 def initial_state(params: ControllerParams) -> ControllerState:

@@ -146,3 +146,20 @@ def test_the_warning_decides_on_the_present_acceleration() -> None:
     predicted = activation_gate(GATED.activation, True, 25.0, 0.0, -3.2, 30.0, 0.0, False)
     present = activation_gate(GATED.activation, True, 25.0, 0.0, -1.6, 30.0, 0.0, False)
     assert predicted.fcw and not present.fcw
+
+
+def test_a_confirmed_warning_needs_its_test_to_hold_without_a_break() -> None:
+    """``fcw_confirm_s``: TTC* and the warning's test must hold that long, unbroken, before
+    the warning rises; 0 (the default) warns at once. A dip shorter than it warns not."""
+    warn, clear = mk(-9.0, gap=20.0), mk(-5.0)  # TTC* 2.2 s, 6.2 m/s^2 after reacting; clear
+    confirmed = replace(GATED, activation=replace(GATED.activation, fcw_confirm_s=0.3))
+    r = Runner(confirmed)
+    r.run(clear, 50)
+    dip = [r.tick(warn).fcw for _ in range(100)]  # 0.2 s of the test, then clear again
+    assert not any(dip)
+    r.run(clear, 50)
+    held = [r.tick(warn).fcw for _ in range(200)]
+    assert not any(held[:149]) and all(held[150:])  # from 0.3 s on (150 cycles of 2 ms)
+    at_once = Runner(GATED)
+    at_once.run(clear, 50)
+    assert at_once.tick(warn).fcw
