@@ -11,14 +11,19 @@ error), the lateness of each cycle start behind its deadline, the missed deadlin
 (overruns), and the CPU time the process used (the spin's cost).
 
 ``--trigger radar`` runs :class:`~aebd.runtime.trigger.RadarTriggeredLoop` instead: the
-sensors then come from a thread on their own 2 ms grid (at their own phase, as another
-node's would), each RADAR_LEAD runs a cycle on arrival, and the figures are the gaps
+sensors then come on their own 2 ms grid (at their own phase, as another node's would),
+from another process over udp_multicast (hop_limit 0) by default, or with ``--sensors
+thread`` from a thread of this process on the virtual bus. The thread shares this
+process's GIL: while it encodes and sends, the loop cannot run, and on a quiet machine
+that, not the host, made most of the late cycles (2026-12-25: 1,799 of 1,804 gaps above
+2.2 ms in 10 min, with the machine's own tail at 124 us max). Each RADAR_LEAD runs a cycle
+on arrival, and the figures are the gaps
 between consecutive cycle starts (the target: none above 2.2 ms except the host's own
 stalls, which the machine's tails printed beside show), the event cycles' lateness behind
 their frame's receipt, and the regular cycles' behind their deadline.
 
     .venv/bin/python bench/bench_period.py [--seconds 60] [--spin-margin-us 200] [--fifo PRIO]
-        [--trigger tick|radar]
+        [--trigger tick|radar] [--sensors process|thread]
 
 Target: 0 missed deadlines over 60 s.
 """
@@ -30,6 +35,8 @@ import gc
 import itertools
 import logging
 import os
+import subprocess
+import sys
 import threading
 import time
 import uuid
@@ -61,6 +68,38 @@ from tools.timing import machine_tail, wake_tail
 R_M = 0.353
 
 
+def _sensors(enc: Encoder, peer: can.BusABC, k: int) -> None:
+    """Tick ``k`` of the sensor frames: a lead closing and opening in turn (2 s each way)."""
+
+    def send(msg: object) -> None:
+        f = enc.encode(msg)  # type: ignore[arg-type]
+        peer.send(can.Message(arbitration_id=f.arbitration_id, data=f.data, is_extended_id=False))
+
+    phase = k % 2000
+    gap = 60.0 - 0.024 * phase if phase < 1000 else 36.0 + 0.012 * (phase - 1000)
+    send(RadarLead(True, gap, -12.0 if phase < 1000 else 6.0, 0.0))
+    send(WheelSpeeds(*(20.0 / R_M,) * 4))
+    send(EgoMotion(20.0, -1.0, 1.0, 0.0))
+    if k % 5 == 0:
+        send(Powertrain(50.0, 5.0))
+    if k % 10 == 0:
+        send(DriverInput(False, True))
+
+
+def _sensor_child(group: str, port: int) -> int:
+    """The sensors as another node: their own process, their own 2 ms grid, until killed."""
+    gc.freeze()
+    enc = Encoder(load_database())
+    peer = can.Bus(interface="udp_multicast", channel=group, port=port, hop_limit=0)
+    t = time.monotonic_ns() + 777_000
+    k = 0
+    while True:
+        wait_until_ns(t, 0)
+        _sensors(enc, peer, k)
+        k += 1
+        t += 2_000_000
+
+
 def pct(sorted_vals: list[int], q: float) -> float:
     return sorted_vals[min(len(sorted_vals) - 1, round(q * (len(sorted_vals) - 1)))] / 1000.0
 
@@ -79,14 +118,34 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--gc-freeze", action="store_true", help="as [runtime] gc_freeze")
     ap.add_argument("--no-traffic", action="store_true", help="no sensor frames")
     ap.add_argument("--trigger", choices=("tick", "radar"), default="tick")
+    ap.add_argument(
+        "--sensors",
+        choices=("process", "thread"),
+        default="process",
+        help="radar: the sensors in another process over udp_multicast (default) or in a "
+        "thread of this one on the virtual bus (which shares the GIL)",
+    )
+    ap.add_argument("--sensor-child", nargs=2, metavar=("GROUP", "PORT"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.sensor_child:
+        return _sensor_child(args.sensor_child[0], int(args.sensor_child[1]))
     print(native.describe())
     logging.getLogger("aebd").setLevel(logging.ERROR)  # figures below, not log lines
 
     db = load_database()
-    channel = f"bench-period-{uuid.uuid4().hex}"
-    bus = open_bus("virtual", channel, {}, AEBD_RECEIVE_IDS)
-    peer = can.Bus(interface="virtual", channel=channel)
+    child = None
+    if args.trigger == "radar" and args.sensors == "process" and not args.no_traffic:
+        b = uuid.uuid4().bytes
+        group, port = f"239.{b[0]}.{b[1]}.{max(b[2], 1)}", 40_000 + b[3] * 64 + b[4] % 64
+        bus = open_bus("udp_multicast", group, {"hop_limit": 0, "port": port}, AEBD_RECEIVE_IDS)
+        peer = None
+        child = subprocess.Popen(
+            [sys.executable, os.path.abspath(__file__), "--sensor-child", group, str(port)]
+        )
+    else:
+        channel = f"bench-period-{uuid.uuid4().hex}"
+        bus = open_bus("virtual", channel, {}, AEBD_RECEIVE_IDS)
+        peer = can.Bus(interface="virtual", channel=channel)
     enc = Encoder(db)
     cycle = ControlCycle(AebdConfig(), db)
     stop = StopFlag()
@@ -102,20 +161,9 @@ def main(argv: list[str] | None = None) -> int:
     t_stop = [float("inf")]
     n_cycles = n_cycles if args.trigger == "tick" else 1 << 62
 
-    def send(msg: object) -> None:
-        f = enc.encode(msg)  # type: ignore[arg-type]
-        peer.send(can.Message(arbitration_id=f.arbitration_id, data=f.data, is_extended_id=False))
-
     def sensors(k: int) -> None:
-        phase = k % 2000
-        gap = 60.0 - 0.024 * phase if phase < 1000 else 36.0 + 0.012 * (phase - 1000)
-        send(RadarLead(True, gap, -12.0 if phase < 1000 else 6.0, 0.0))
-        send(WheelSpeeds(*(20.0 / R_M,) * 4))
-        send(EgoMotion(20.0, -1.0, 1.0, 0.0))
-        if k % 5 == 0:
-            send(Powertrain(50.0, 5.0))
-        if k % 10 == 0:
-            send(DriverInput(False, True))
+        assert peer is not None
+        _sensors(enc, peer, k)
 
     def on_cycle(cycles: int, overruns: int) -> None:
         if args.trigger == "radar":
@@ -173,7 +221,7 @@ def main(argv: list[str] | None = None) -> int:
 
         loop._cycle = one_cycle  # type: ignore[method-assign]
     sender = None
-    if args.trigger == "radar" and not args.no_traffic:
+    if args.trigger == "radar" and not args.no_traffic and child is None:
         sender = threading.Thread(target=sensor_thread, daemon=True)
         sender.start()
     loop.run(stop)
@@ -181,8 +229,12 @@ def main(argv: list[str] | None = None) -> int:
         sender.join()
     wall = time.monotonic() - wall0
     cpu = time.process_time() - cpu0
+    if child is not None:
+        child.kill()
+        child.wait()
     bus.shutdown()
-    peer.shutdown()
+    if peer is not None:
+        peer.shutdown()
 
     period = loop.period_ns
     intervals = [b - a for a, b in itertools.pairwise(starts)]
@@ -232,10 +284,14 @@ def main(argv: list[str] | None = None) -> int:
                 f"{cycle_wall[i - 1] / 1e6:.2f} ms of wall time and "
                 f"{cycle_cpu[i - 1] / 1e6:.2f} ms of its thread's CPU"
                 + (
-                    " and ran past its next deadline (a missed deadline; wall far above CPU: "
-                    "the host did not run it mid-cycle)"
-                    if ran_over
-                    else ", no deadline missed"
+                    ", no deadline missed"
+                    if not ran_over
+                    else " and ran past its next deadline: "
+                    + (
+                        "the host did not run it mid-cycle (wall far above CPU)"
+                        if cycle_wall[i - 1] > 2 * cycle_cpu[i - 1]
+                        else "its own compute"
+                    )
                 )
             )
         sl = sorted(sensor_late)
