@@ -56,7 +56,8 @@ class ActivationParams:
     fcw_min_decel_mps2: float = 2.5
     #: How long TTC* and the warning's test must hold, without a break, before the warning
     #: rises (s; 0: at once, the default). A candidate against the short warnings of the
-    #: estimated car paths (docs/naturalistic.md); braking because of TTC* warns at once.
+    #: estimated car paths (docs/naturalistic.md); braking because of TTC* warns at once, and
+    #: with ``enabled = false`` (the seed's activation) it is not applied.
     fcw_confirm_s: float = 0.0
 
     def __post_init__(self) -> None:

@@ -517,7 +517,8 @@ def _step(
         if warn:
             since = st.fcw_cond_since_s
             fcw_cond_since = since if since == since else now_s
-            confirm = params.activation.fcw_confirm_s
+            act = params.activation
+            confirm = act.fcw_confirm_s if act.enabled else 0.0  # the seed's: at once
             warn = confirm <= 0.0 or (
                 now_s - fcw_cond_since >= confirm - 0.5 * alg.control_period_s
             )

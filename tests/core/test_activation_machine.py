@@ -163,3 +163,8 @@ def test_a_confirmed_warning_needs_its_test_to_hold_without_a_break() -> None:
     at_once = Runner(GATED)
     at_once.run(clear, 50)
     assert at_once.tick(warn).fcw
+    # the seed's activation (gate off) warns at once whatever fcw_confirm_s says
+    seed = replace(SEED, activation=replace(SEED.activation, fcw_confirm_s=0.3))
+    seed_runner = Runner(seed)
+    seed_runner.run(clear, 50)
+    assert seed_runner.tick(mk(-9.0)).fcw
