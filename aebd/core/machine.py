@@ -507,27 +507,9 @@ def _step(
             else:
                 slope = _ttc_slope(alg.ttc_max_s, ttc_rec)
             _zones(params, st, k, inputs, now_s, ttc_s, slope, history, gate)
-    # Forward collision warning: TTC* below ttc_fcw (held for fcw_confirm_s) or braking
-    # because of TTC*, then held for fcw_min_on_s.
-    fcw = False
-    fcw_since = _NAN
-    fcw_cond_since = _NAN
-    if k.fcw_allowed:
-        warn = ttc_s < alg.ttc_fcw_s and gate.fcw
-        if warn:
-            since = st.fcw_cond_since_s
-            fcw_cond_since = since if since == since else now_s
-            act = params.activation
-            confirm = act.fcw_confirm_s if act.enabled else 0.0  # the seed's: at once
-            warn = confirm <= 0.0 or (
-                now_s - fcw_cond_since >= confirm - 0.5 * alg.control_period_s
-            )
-        if warn or k.state == RECOVERY or k.state == FULL:
-            fcw = True
-            fcw_since = st.fcw_since_s if st.fcw else now_s
-        elif st.fcw and now_s - st.fcw_since_s < alg.fcw_min_on_s - 0.5 * alg.control_period_s:
-            fcw = True
-            fcw_since = st.fcw_since_s
+    fcw, fcw_since, fcw_cond_since = (
+        _fcw(params, st, k.state, ttc_s, gate, now_s) if k.fcw_allowed else (False, _NAN, _NAN)
+    )
     if params.estimator.rate_continuous_plans and (
         k.state == FULL or (k.state == STANDBY and k.mode == AebMode.NONE)
     ):
@@ -561,6 +543,35 @@ def _step(
     )
     out = Outputs(k.p_cmd, mode != AebMode.NONE, mode, k.state, ttc_s, fcw, k.reason)
     return new, out
+
+
+def _fcw(
+    params: ControllerParams,
+    st: ControllerState,
+    state: AebState,
+    ttc_s: float,
+    gate: Gate,
+    now_s: float,
+) -> tuple[bool, float, float]:
+    """The forward collision warning (where the cycle allows one): (on, since when it is
+    on, since when its test has held). On for TTC* below ttc_fcw with the gate's warning
+    test, once that has held ``fcw_confirm_s`` (the gate on only), or while braking because
+    of TTC*; then held for ``fcw_min_on_s``."""
+    alg = params.algorithm
+    half = 0.5 * alg.control_period_s
+    cond_since = _NAN
+    warn = ttc_s < alg.ttc_fcw_s and gate.fcw
+    if warn:
+        since = st.fcw_cond_since_s
+        cond_since = since if since == since else now_s
+        act = params.activation
+        confirm = act.fcw_confirm_s if act.enabled else 0.0  # the seed's: at once
+        warn = confirm <= 0.0 or now_s - cond_since >= confirm - half
+    if warn or state in (RECOVERY, FULL):
+        return True, (st.fcw_since_s if st.fcw else now_s), cond_since
+    if st.fcw and now_s - st.fcw_since_s < alg.fcw_min_on_s - half:
+        return True, st.fcw_since_s, cond_since
+    return False, _NAN, cond_since
 
 
 def _gate(
