@@ -55,10 +55,10 @@ class ActivationParams:
     fcw_reaction_s: float = 1.5
     fcw_min_decel_mps2: float = 2.5
     #: How long TTC* and the warning's test must hold, without a break, before the warning
-    #: rises (s; 0: at once, the default). A candidate against the short warnings of the
-    #: estimated car paths (docs/naturalistic.md); braking because of TTC* warns at once, and
-    #: with ``enabled = false`` (the seed's activation) it is not applied.
-    fcw_confirm_s: float = 0.0
+    #: rises (s; 0: at once). Against the short warnings of the estimated car paths
+    #: (docs/naturalistic.md); braking because of TTC* warns at once, and with
+    #: ``enabled = false`` (the seed's activation) it is not applied.
+    fcw_confirm_s: float = 0.3
 
     def __post_init__(self) -> None:
         s = "activation"

@@ -55,8 +55,10 @@ def test_warning_tied_to_the_reaction_time() -> None:
     # about 1.1 m/s^2: no warning with the gate; the seed warns (TTC* < 6 s).
     assert _state(SEED, [mk(-9.0)]) == (AebState.STANDBY, True)
     assert _state(GATED, [mk(-9.0)]) == (AebState.STANDBY, False)
-    # 20 m closing at 9 m/s: TTC* 2.2 s, 9^2/(2 x 6.5) = 6.2 m/s^2 after reacting: warn.
-    assert _state(GATED, [mk(-9.0, gap=20.0)])[1]
+    # 20 m closing at 9 m/s: TTC* 2.2 s, 9^2/(2 x 6.5) = 6.2 m/s^2 after reacting: warn,
+    # once that has held fcw_confirm_s (0.3 s; 0.4 s run)
+    assert not _state(GATED, [mk(-9.0, gap=20.0)], ticks=140)[1]
+    assert _state(GATED, [mk(-9.0, gap=20.0)], ticks=200)[1]
 
 
 def test_the_gate_never_ends_a_full_braking() -> None:
@@ -150,17 +152,17 @@ def test_the_warning_decides_on_the_present_acceleration() -> None:
 
 def test_a_confirmed_warning_needs_its_test_to_hold_without_a_break() -> None:
     """``fcw_confirm_s``: TTC* and the warning's test must hold that long, unbroken, before
-    the warning rises; 0 (the default) warns at once. A dip shorter than it warns not."""
+    the warning rises (the default 0.3 s); 0 warns at once. A dip shorter than it warns not."""
     warn, clear = mk(-9.0, gap=20.0), mk(-5.0)  # TTC* 2.2 s, 6.2 m/s^2 after reacting; clear
-    confirmed = replace(GATED, activation=replace(GATED.activation, fcw_confirm_s=0.3))
-    r = Runner(confirmed)
+    assert GATED.activation.fcw_confirm_s == 0.3
+    r = Runner(GATED)
     r.run(clear, 50)
     dip = [r.tick(warn).fcw for _ in range(100)]  # 0.2 s of the test, then clear again
     assert not any(dip)
     r.run(clear, 50)
     held = [r.tick(warn).fcw for _ in range(200)]
     assert not any(held[:149]) and all(held[150:])  # from 0.3 s on (150 cycles of 2 ms)
-    at_once = Runner(GATED)
+    at_once = Runner(replace(GATED, activation=replace(GATED.activation, fcw_confirm_s=0.0)))
     at_once.run(clear, 50)
     assert at_once.tick(warn).fcw
     # the seed's activation (gate off) warns at once whatever fcw_confirm_s says

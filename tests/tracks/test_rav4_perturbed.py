@@ -4,10 +4,11 @@ what changed) through ``aebd replay --vehicle toyota_rav4_2017`` (docs/tracks.md
 "Consistency"; docs/algorithm.md 5.1).
 
 The log is the project's shared vehicle data, not shipped: these tests skip without it. On
-the drive as logged aebd brakes never: at its very end (a real approach, 24-28 m closing
-at 3-4 m/s) it warns (FCW from 58.0 s) and the activation gate (docs/algorithm.md 11) holds
-the partial braking the bare TTC* rule would start at 57.45 s. The windows checked here end
-before 57 s.
+the drive as logged aebd brakes never and warns never: at its very end (a real approach,
+24-28 m closing at 3-4 m/s, the driver already braking) the activation gate
+(docs/algorithm.md 11) holds the partial braking the bare TTC* rule would start at 57.45 s,
+and the warning's test holds for at most 0.2 s at a time, short of ``fcw_confirm_s`` (0.3 s;
+with 0 it warns from 58.0 s). The windows checked here end before 57 s.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from typing import Any
 import pytest
 
 from aebd.codec import load_database
-from aebd.config import AebdConfig
+from aebd.config import AebdConfig, parse_config
 from aebd.replay.runner import replay_file
 from aebd.vehicles import load_profile
 from tests.vehicles.vehicle_logs import shared_vehicle_log
@@ -32,7 +33,7 @@ pytestmark = [
     pytest.mark.skipif(
         LOG is None, reason="shared/vehicles/logs/toyota_rav4_2017 (the 60 s drive) is not here"
     ),
-    pytest.mark.slow,  # six replays of the whole minute (about 5 s each on an idle core)
+    pytest.mark.slow,  # seven replays of the whole minute (about 5 s each on an idle core)
 ]
 DB = load_database()
 #: the issue's corrupted frame: the car ahead at 2 m, closing at 20 m/s
@@ -44,9 +45,9 @@ BACK_S = 2.5  # back in STANDBY within this long
 Rows = list[dict[str, Any]]
 
 
-def _replay(path: Path) -> Rows:
+def _replay(path: Path, config: AebdConfig | None = None) -> Rows:
     trace = path.with_suffix(".csv")
-    replay_file(path, AebdConfig(), DB, trace=trace, vehicle=load_profile(CAR))
+    replay_file(path, config or AebdConfig(), DB, trace=trace, vehicle=load_profile(CAR))
     with trace.open(encoding="utf-8", newline="") as f:
         rows: Rows = list(csv.DictReader(f))
     t0 = float(rows[0]["t_s"])
@@ -96,8 +97,9 @@ def test_the_drive_as_logged_brakes_only_at_its_end(
     perturbed: Callable[..., tuple[Rows, Any]],
 ) -> None:
     """The reference: the lead's slot rewritten with its own values (a copy byte for byte:
-    the tool re-encodes exactly) leaves aebd in STANDBY with no pressure for the whole
-    minute, with a warning only in the drive's own approach at its end."""
+    the tool re-encodes exactly) leaves aebd in STANDBY with no pressure and no warning for
+    the whole minute. Unconfirmed (``fcw_confirm_s = 0``), the drive's own approach at its
+    end warns, and only there."""
     assert LOG is not None
     rows, side = perturbed("same", [{**GLITCH, "slot": 7, "t_s": 30.0, "gap_m": 31.59,
                                      "rel_speed_mps": -2.625}])  # fmt: skip
@@ -105,7 +107,9 @@ def test_the_drive_as_logged_brakes_only_at_its_end(
     assert frame["before"] == frame["after"] == "217#EB18AEFFC1F971FC"
     assert side["lines_changed"] == 0 and side["target_sha256"] == side["source_sha256"]
     assert {r["state"] for r in rows} == {"STANDBY"} and max(r["p"] for r in rows) == 0.0
-    warned = [r["t"] for r in rows if r["fcw"] == "1"]
+    assert not [r["t"] for r in rows if r["fcw"] == "1"]
+    at_once = _replay(LOG, parse_config({"activation": {"fcw_confirm_s": 0.0}}))
+    warned = [r["t"] for r in at_once if r["fcw"] == "1"]
     assert warned and min(warned) > OWN_BRAKING_S
 
 
