@@ -28,7 +28,7 @@ from aebd.runtime.cycle import ControlCycle
 from hil_sim.pairbus import PairBus
 from hil_sim.scenario import Scenario, parse_scenario
 from hil_sim.session import run_scenario
-from hil_sim.spawn import merged_config
+from hil_sim.spawn import controller_config
 
 DB = load_database()
 
@@ -79,7 +79,7 @@ def scenarios(only: list[str]) -> list[tuple[str, Scenario, float]]:
 
 
 def run(sc: Scenario, enabled: bool) -> dict[str, Any]:
-    doc = merged_config({"lead_consistency": {"enabled": enabled}}, sc.aebd_config_doc())
+    doc = controller_config(sc, {"lead_consistency": {"enabled": enabled}})
     config = parse_config(doc, source="<bench>")
     sim_bus, aebd_bus = PairBus.pair("bench")
     try:

@@ -24,7 +24,7 @@ from hil_sim.car_channels import Channels, open_channels
 from hil_sim.lockstep_runner import DEFAULT_OPTIONS, LockstepOptions
 from hil_sim.scenario import Scenario
 from hil_sim.session import RECEIVE_IDS, Mode, RunResult, run_scenario, write_report
-from hil_sim.spawn import Daemon, merged_config
+from hil_sim.spawn import Daemon, controller_config
 from hil_sim.vehicle_frames import check_vehicle_scenario
 
 
@@ -95,7 +95,7 @@ def run_closed_loop(
     stem = scenario.name + (f"-{tag}" if tag else "")
     if vehicle is not None:
         stem += f"-{vehicle.name}"
-    doc = merged_config(aebd_config or {}, scenario.aebd_config_doc())
+    doc = controller_config(scenario, aebd_config or {}, icd_radar=vehicle is None)
     daemon_log = out_dir / f"{stem}.aebd.log"
     aebd_mcap = out_dir / f"{stem}.aebd.mcap" if mcap is not None else None
     daemon = Daemon(

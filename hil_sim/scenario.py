@@ -39,6 +39,9 @@ from hil_sim.toml_fields import (
 from hil_sim.traffic import traffic_extra_problem
 from hil_sim.traffic.spec import TrafficSpec, parse_traffic
 
+#: aebd's bound on ``estimator.latency_s`` (s)
+MAX_DECLARED_LATENCY_S = 0.2
+
 __all__ = [
     "TICK_S",
     "CutIn",
@@ -103,6 +106,20 @@ class Scenario:
         for section, key, value in self.aebd_config:
             doc.setdefault(section, {})[key] = value
         return doc
+
+    def radar_declaration(self) -> dict[str, float]:
+        """The simulated ICD radar as aebd's ``[estimator]`` describes one (aebd's own
+        defaults assume a real radar): its latency and its one-sigma noise (all 0: exact,
+        the estimator bypassed). Its bias, dropouts and
+        rate are not declarable (the estimator assumes none; the rate is ``[aebd.inputs]``).
+        A latency beyond aebd's bound (0.2 s) is declared as the bound."""
+        r = self.radar
+        return {
+            "latency_s": min(r.latency_s, MAX_DECLARED_LATENCY_S),
+            "gap_std_m": r.noise_gap_m,
+            "rel_speed_std_mps": r.noise_rel_speed_mps,
+            "rel_accel_std_mps2": r.noise_rel_accel_mps2,
+        }
 
     @property
     def n_ticks(self) -> int:

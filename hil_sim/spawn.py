@@ -7,9 +7,12 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
-from typing import Any, Final, TextIO
+from typing import TYPE_CHECKING, Any, Final, TextIO
 
 from hil_sim.buses import BusSpec, VehicleBusSpec
+
+if TYPE_CHECKING:
+    from hil_sim.scenario import Scenario
 
 #: How the daemon is started: this interpreter's installed aebd. ``-P`` keeps the working
 #: directory (a checkout, say) off the front of sys.path, where its aebd/ sources would be
@@ -52,6 +55,18 @@ def merged_config(base: dict[str, Any], overrides: dict[str, dict[str, Any]]) ->
     for section, table in overrides.items():
         out.setdefault(section, {}).update(table)
     return out
+
+
+def controller_config(
+    scenario: Scenario, base: dict[str, Any], icd_radar: bool = True
+) -> dict[str, Any]:
+    """aebd's configuration document for a run of ``scenario``: on the ICD bus
+    (``icd_radar``) the simulator's declaration of its radar (``[estimator]``,
+    :meth:`Scenario.radar_declaration`), then ``base`` (the user's), then the scenario's own
+    ``[aebd.*]`` tables, each over the one before. A car profile's radar is the car's (its
+    input stage's defaults, docs/algorithm.md 10.5): nothing is declared."""
+    first = {"estimator": scenario.radar_declaration()} if icd_radar else {}
+    return merged_config(merged_config(first, base), scenario.aebd_config_doc())
 
 
 def aebd_run_args(bus: BusSpec | VehicleBusSpec, clock: str, vehicle: str | None) -> list[str]:

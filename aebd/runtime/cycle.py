@@ -159,6 +159,12 @@ class ControlCycle:
         return self._config
 
     @property
+    def params(self) -> ControllerParams:
+        """The core's parameters as the input stage made them from the configuration (the
+        radar's defaults filled in: ``[estimator]``, docs/algorithm.md 10)."""
+        return self._params
+
+    @property
     def db(self) -> AebDatabase:
         return self._db
 

@@ -38,6 +38,16 @@ from aebd.core.types import Inputs
 from aebd.icd import STALE_MASK, FaultFlags
 
 _IMPLAUSIBLE: Final = int(FaultFlags.IMPLAUSIBLE)
+#: The radar behind RADAR_LEAD where ``[estimator]`` does not say (issue 24: the daemon's
+#: defaults assume a real radar; docs/algorithm.md 10): 50 ms old on arrival (the frame has
+#: no timestamp), one-sigma noise 0.05 m, 0.05 m/s and 0.1 m/s^2. The estimator then runs
+#: (``mode = "auto"``). The simulator declares its own radar (hil_sim.scenario).
+ICD_RADAR_DEFAULTS: Final[dict[str, float]] = {
+    "latency_s": 0.05,
+    "gap_std_m": 0.05,
+    "rel_speed_std_mps": 0.05,
+    "rel_accel_std_mps2": 0.1,
+}
 
 _NO_RADAR: Final = RadarLead(lead_valid=False, gap_m=0.0, rel_speed_mps=0.0, rel_accel_mps2=0.0)
 _NO_WHEELS: Final = WheelSpeeds(fl_radps=0.0, fr_radps=0.0, rl_radps=0.0, rr_radps=0.0)
@@ -168,9 +178,13 @@ class InputStage:
         self, params: ControllerParams, given: frozenset[str] = frozenset()
     ) -> ControllerParams:
         """The core's parameters as configured: the ICD bus's radar is what ``[estimator]``
-        says it is (``given``, the keys the configuration set, does not matter here)."""
-        del given
-        return params
+        says it is; for the keys of :data:`ICD_RADAR_DEFAULTS` it does not set (not in
+        ``given``), a real radar's. A radar declared exact (the four at 0, the simulator's:
+        ``mode = "auto"``) bypasses the estimator."""
+        unset = {k: v for k, v in ICD_RADAR_DEFAULTS.items() if k not in given}
+        if not unset:
+            return params
+        return replace(params, estimator=replace(params.estimator, **unset))  # type: ignore[arg-type]
 
     def reset(self) -> None:
         """Forget every input (time went backwards: a new run)."""

@@ -26,7 +26,7 @@ from hil_sim.campaign.docs import scenario_doc, with_overrides
 from hil_sim.campaign.spec import Axis, CampaignError, CampaignSpec, Scalar
 from hil_sim.campaign.standards import STANDARDS, Standard
 from hil_sim.scenario import Scenario, parse_scenario
-from hil_sim.spawn import merged_config
+from hil_sim.spawn import controller_config
 from hil_sim.toml_fields import ScenarioError
 
 
@@ -122,7 +122,7 @@ def expand(spec: CampaignSpec) -> list[RunSpec]:
                     sc = parse_scenario(doc, doc.get("name", label))
                 except ScenarioError as e:
                     raise CampaignError(f"{spec.source}: {where}: {e}") from None
-                ctl = merged_config(spec.aebd, sc.aebd_config_doc())
+                ctl = controller_config(sc, spec.aebd, spec.vehicle is None)
                 ident: list[object] = [label, params, seed]
                 if spec.vehicle is not None:  # ICD runs keep the ids they always had
                     ident.append(spec.vehicle)

@@ -13,6 +13,7 @@ from hil_sim.campaign.controller import ControllerLookupError, available, load_c
 from hil_sim.campaign.runs import RunSpec
 from hil_sim.campaign.worker import execute_run, run_in_process
 from hil_sim.scenario import load_scenario
+from hil_sim.spawn import controller_config
 from tests.campaign.conftest import ROOT
 from tests.closed_loop.harness import run_in_process as harness_run
 from tests.closed_loop.harness import run_vehicle_in_process as harness_vehicle_run
@@ -81,7 +82,7 @@ def _run_spec(
         1,
         0,
         doc,
-        controller_doc or load_scenario(name).aebd_config_doc(),
+        controller_doc or controller_config(load_scenario(name), {}, vehicle is None),
         vehicle,
     )
 

@@ -25,7 +25,7 @@ from hil_sim.car_channels import Channels, command_role, receive_ids
 from hil_sim.pairbus import PairBus
 from hil_sim.scenario import Scenario, load_scenario
 from hil_sim.session import RunResult, run_scenario
-from hil_sim.spawn import merged_config
+from hil_sim.spawn import controller_config
 
 DB = load_database()
 
@@ -50,8 +50,7 @@ def run_in_process(
     bus: InProcessBus = "pair",
 ) -> RunResult:
     sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
-    doc = merged_config(aebd_doc or {}, sc.aebd_config_doc())
-    config = parse_config(doc, source="<test>")
+    config = parse_config(controller_config(sc, aebd_doc or {}), source="<test>")
     sim_bus, aebd_bus, bus_name = open_bus_pair(bus)
     try:
         server = BusClockServer(ControlCycle(config, DB), aebd_bus)
@@ -78,8 +77,7 @@ def run_vehicle_in_process(
     sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
     profile = load_profile(vehicle)
     codec = ProfileCodec(profile)
-    doc = merged_config(aebd_doc or {}, sc.aebd_config_doc())
-    config = parse_config(doc, source="<test>")
+    config = parse_config(controller_config(sc, aebd_doc or {}, icd_radar=False), source="<test>")
     sim_side: dict[str, can.BusABC] = {}
     aebd_side: dict[str, can.BusABC] = {}
     for role in profile.channels:

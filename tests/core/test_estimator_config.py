@@ -1,25 +1,52 @@
-"""The ``[estimator]`` section: shipped with every key at its default, validated one line per
-bad key (through aebd.config, like every core parameter)."""
+"""The ``[estimator]`` section: shipped with every key at the daemon's default, validated one
+line per bad key (through aebd.config, like every core parameter)."""
 
 from __future__ import annotations
 
 import tomllib
-from dataclasses import fields
+from dataclasses import fields, replace
 from pathlib import Path
 
 import pytest
 
-from aebd.config import ConfigError, load_config, parse_config
+from aebd.codec import load_database
+from aebd.config import AebdConfig, ConfigError, load_config, parse_config
 from aebd.core.params import LeadEstimatorParams
+from aebd.runtime.cycle import ControlCycle
+from aebd.runtime.inputs import ICD_RADAR_DEFAULTS
 
 ETC = Path(__file__).resolve().parents[2] / "etc" / "aebd.toml"
 
 
 def test_shipped_file_lists_every_estimator_key_at_its_default() -> None:
+    """The installed file says what the daemon assumes without one: the core's defaults,
+    and on the ICD bus a real radar (``ICD_RADAR_DEFAULTS``: the estimator on)."""
     doc = tomllib.loads(ETC.read_text())
     assert {f.name for f in fields(LeadEstimatorParams)} == set(doc["estimator"])
-    assert load_config(ETC).controller.estimator == LeadEstimatorParams()
-    assert not LeadEstimatorParams().active  # the ICD bus: exact radar, estimator bypassed
+    shipped = load_config(ETC)
+    assert shipped.controller.estimator == replace(LeadEstimatorParams(), **ICD_RADAR_DEFAULTS)
+    assert not LeadEstimatorParams().active  # the core's own: an exact radar
+
+    def icd(config: AebdConfig) -> LeadEstimatorParams:
+        return ControlCycle(config, load_database()).params.estimator
+
+    assert icd(shipped) == icd(AebdConfig()) == shipped.controller.estimator
+    assert icd(AebdConfig()).active
+
+
+def test_an_icd_radar_is_real_unless_declared() -> None:
+    """Each key left out takes the real radar's value; all four 0 declares an exact radar
+    (the simulator's), which bypasses the estimator."""
+
+    def icd(doc: dict[str, object]) -> LeadEstimatorParams:
+        return ControlCycle(parse_config(doc), load_database()).params.estimator
+
+    part = icd({"estimator": {"gap_std_m": 0.2}})
+    assert part.gap_std_m == 0.2 and part.latency_s == ICD_RADAR_DEFAULTS["latency_s"]
+    exact = {"estimator": {k: 0.0 for k in ICD_RADAR_DEFAULTS}}
+    assert not icd(exact).active
+    # the seed's profile: mode = "off", whatever the radar
+    assert not icd({"algorithm": {"profile": "paper"}}).active
 
 
 def test_keys_map_by_name() -> None:

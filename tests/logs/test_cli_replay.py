@@ -7,6 +7,11 @@ from pathlib import Path
 import pytest
 
 from aebd.cli import main as aebd_main
+from aebd.codec import AebDatabase
+from aebd.config import load_config
+from aebd.runtime.inputs import ICD_RADAR_DEFAULTS
+from tests.logs.conftest import write_log
+from tools.synth_log import SynthScenario, synth_frames
 
 
 def _run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
@@ -37,18 +42,24 @@ def test_changed_config_is_exit_1_naming_tick_and_signal(
 
 
 def test_ignore_e2e_compares_a_log_that_starts_late(
-    capsys: pytest.CaptureFixture[str], synth_log: Path, tmp_path: Path
+    capsys: pytest.CaptureFixture[str], db: AebDatabase, tmp_path: Path
 ) -> None:
     """A log whose recording starts in a quiet stretch: the replayed counters start at 0,
-    the logged ones do not. Bit for bit it diverges in COUNTER; --ignore-e2e matches."""
-    lines = synth_log.read_text().splitlines(keepends=True)
+    the logged ones do not. Bit for bit it diverges in COUNTER; --ignore-e2e matches. The
+    toy loop's radar is exact and declared so, to both runs: a real radar's estimator
+    (the default) would start from another state in the cut log than in the whole run."""
+    config = tmp_path / "exact.toml"
+    config.write_text("[estimator]\n" + "".join(f"{k} = 0.0\n" for k in ICD_RADAR_DEFAULTS))
+    exact = load_config(config)
+    whole = write_log(tmp_path / "whole.log", synth_frames(db, SynthScenario(ticks=3000), exact))
+    lines = whole.read_text().splitlines(keepends=True)
     start = next(i for i, x in enumerate(lines) if " 7F0#07000000" in x)  # SIM_TICK 7
     start = next(i for i in range(start, 0, -1) if " 120#" in lines[i])  # its first frame
     late = tmp_path / "late.log"
     late.write_text("".join(lines[start : start + 1000]))
-    code, out, _ = _run(capsys, str(late), "--compare")
+    code, out, _ = _run(capsys, str(late), "--compare", "--config", str(config))
     assert code == 1 and ".COUNTER" in out
-    code, out, _ = _run(capsys, str(late), "--compare", "--ignore-e2e")
+    code, out, _ = _run(capsys, str(late), "--compare", "--ignore-e2e", "--config", str(config))
     assert code == 0 and "identical but for CRC and COUNTER" in out, out
 
 

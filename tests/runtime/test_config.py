@@ -14,6 +14,7 @@ from aebd.core.activation import ActivationParams
 from aebd.core.params import AlgorithmParams
 from aebd.core.plausibility import PlausibilityParams
 from aebd.physics.params import TyreParams, VehicleParams
+from aebd.runtime.inputs import ICD_RADAR_DEFAULTS
 
 ROOT = Path(__file__).resolve().parents[2]
 ETC = ROOT / "etc" / "aebd.toml"
@@ -34,7 +35,10 @@ def test_empty_document_is_the_defaults() -> None:
 
 def test_shipped_config_is_valid_lists_every_key_and_equals_the_defaults() -> None:
     cfg = load_config(ETC)
-    assert cfg.controller == AebdConfig().controller
+    # the core's defaults but for the ICD radar the daemon assumes, which the file lists
+    # (tests/core/test_estimator_config.py)
+    real = replace(AebdConfig().controller.estimator, **ICD_RADAR_DEFAULTS)
+    assert cfg.controller == replace(AebdConfig().controller, estimator=real)
     assert cfg.plausibility == PlausibilityParams()
     # the installed file differs from the built-in defaults on purpose in two keys only
     assert cfg.runtime == replace(AebdConfig().runtime, mlock=True, gc_freeze=True)

@@ -86,12 +86,17 @@ def test_paper_full_mcap_matches_the_trace_of_the_same_run(tmp_path: Path) -> No
         assert (name, schema) == SCHEMAS[topic]
         check_against_schema(messages[topic][0][1], schema, topic)
     assert len(messages[TRUTH_TOPIC]) == 300  # 6 s at 50 Hz
-    # aebd's recorded frames, replayed with --trace: the same run's CSV
+    # aebd's recorded frames, replayed with --trace and the configuration the daemon ran
+    # with (the simulator's radar declared in it): the same run's CSV
     log = tmp_path / "aebd.log"
     _frames_to_candump([m for _, m in messages[CAN_TOPIC]], log)
     trace = tmp_path / "trace.csv"
+    ran_with = tmp_path / "out" / "paper_full.aebd.toml"
     rep = subprocess.run(
-        [sys.executable, "-P", "-m", "aebd", "replay", str(log), "--trace", str(trace)],
+        [
+            *(sys.executable, "-P", "-m", "aebd", "replay", str(log), "--trace", str(trace)),
+            *("--config", str(ran_with)),
+        ],
         capture_output=True,
         text=True,
         timeout=300,
