@@ -100,8 +100,95 @@ def _sensor_child(group: str, port: int) -> int:
         t += 2_000_000
 
 
+class Record:
+    """A preallocated record of ints: ``append`` writes into a buffer sized at the start,
+    so no append reallocates (and page-faults) in the loop's window it measures. Past its
+    capacity it counts what it drops."""
+
+    __slots__ = ("buf", "dropped", "n")
+
+    def __init__(self, capacity: int) -> None:
+        self.buf = array("q", bytes(8 * capacity))
+        self.n = 0
+        self.dropped = 0
+
+    def append(self, value: int) -> None:
+        if self.n < len(self.buf):
+            self.buf[self.n] = value
+            self.n += 1
+        else:
+            self.dropped += 1
+
+    def __len__(self) -> int:
+        return self.n
+
+    def __getitem__(self, i: int) -> int:
+        if not 0 <= i < self.n:
+            raise IndexError(i)
+        return self.buf[i]
+
+    def values(self) -> list[int]:
+        return self.buf[: self.n].tolist()
+
+
 def pct(sorted_vals: list[int], q: float) -> float:
     return sorted_vals[min(len(sorted_vals) - 1, round(q * (len(sorted_vals) - 1)))] / 1000.0
+
+
+GAP_NS = 2_200_000
+
+
+def _explain_gaps(
+    starts: list[int],
+    entries: list[int],
+    deadlines: list[int],
+    walls: list[int],
+    overruns_after: list[int],
+    spin_ns: int,
+) -> None:
+    """Print why each gap above 2.2 ms between two cycle starts happened. Cycle ``i``'s
+    wait began at ``entries[i]`` for ``deadlines[i]``; cycle ``i - 1`` started at
+    ``starts[i - 1]`` and took ``walls[i - 1]``. One of, in this order:
+
+    - **overrun**: the deadline itself lies more than 2.2 ms after the cycle before's start:
+      that cycle ended past its next deadline, which moved on a period (a missed deadline);
+    - **late into its wait**: the wait began less than the spin margin before its deadline:
+      the time between the cycle before's end and the wait (this loop's and the bench's
+      bookkeeping, a collection, or the host stopping the process there);
+    - **woken late**: the wait began in time (sleeping in the bus's receive, then spinning)
+      and the cycle started more than 0.2 ms after the deadline: the host did not run the
+      process when its receive timed out; the machine's wake-up tail printed below is the
+      same thing measured on a plain sleep.
+    """
+    n = min(len(starts), len(entries), len(deadlines))
+    kinds = {"overrun": 0, "late into its wait": 0, "woken late": 0}
+    for i in range(1, n):
+        gap = starts[i] - starts[i - 1]
+        if gap <= GAP_NS:
+            continue
+        d, e = deadlines[i], entries[i]
+        if d - starts[i - 1] > GAP_NS:
+            kind = "overrun"
+            ran = overruns_after[i - 1] - (overruns_after[i - 2] if i >= 2 else 0)
+            why = f"the cycle before took {walls[i - 1] / 1e6:.2f} ms, {ran} deadline(s) missed"
+        elif e > d - spin_ns:
+            kind = "late into its wait"
+            end = starts[i - 1] + walls[i - 1] if i - 1 < len(walls) else starts[i - 1]
+            why = f"its wait began {(e - end) / 1e6:.2f} ms after the cycle before ended"
+        else:
+            kind = "woken late"
+            why = (
+                f"waiting from {(d - e) / 1e6:.2f} ms before its deadline, woken "
+                f"{(starts[i] - d) / 1e6:.2f} ms after it"
+            )
+        kinds[kind] += 1
+        if kind != "woken late" or kinds[kind] <= 10:  # the host's: the first ten
+            print(f"    gap {gap / 1e6:.2f} ms before cycle {i}: {kind}: {why}")
+    print(
+        "    gaps above 2.2 ms by cause: "
+        + ", ".join(f"{k} {v}" for k, v in kinds.items())
+        + " (woken late: the host's stalls, as the wake-up tail below)"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -150,14 +237,19 @@ def main(argv: list[str] | None = None) -> int:
     cycle = ControlCycle(AebdConfig(), db)
     stop = StopFlag()
     n_cycles = round(args.seconds * 500)
-    trace: array[int] = array("q")
-    starts: array[int] = array("q")
-    sensor_late: array[int] = array("q")  # the sensor thread's own wake-ups (radar)
-    # radar: each cycle's wall and thread-CPU duration, and the overrun count after it
-    # (what explains a gap the spin does not: the cycle before it ran past its deadline)
-    cycle_wall: array[int] = array("q")
-    cycle_cpu: array[int] = array("q")
-    overruns_after: array[int] = array("q")
+    # every record preallocated: event and regular cycles together stay under 1,000 a
+    # second (events at most one per radar sample, 500 a second here)
+    cap = round(args.seconds * 1000) + 10_000
+    trace = Record(cap)
+    starts = Record(cap)  # each cycle's start: the loop's own stamp (radar: status_now's)
+    sensor_late = Record(cap)  # the sensor thread's own wake-ups (radar)
+    # radar: each cycle's wall and thread-CPU duration, the overrun count after it, and
+    # when its wait began and for which deadline (what explains a gap: see the report)
+    cycle_wall = Record(cap)
+    cycle_cpu = Record(cap)
+    overruns_after = Record(cap)
+    wait_entry = Record(cap)
+    wait_deadline = Record(cap)
     t_stop = [float("inf")]
     n_cycles = n_cycles if args.trigger == "tick" else 1 << 62
 
@@ -186,7 +278,11 @@ def main(argv: list[str] | None = None) -> int:
 
     kind = RadarTriggeredLoop if args.trigger == "radar" else MonotonicLoop
     loop = kind(
-        cycle, bus, spin_margin_ns=args.spin_margin_us * 1000, on_cycle=on_cycle, trace=trace
+        cycle,
+        bus,
+        spin_margin_ns=args.spin_margin_us * 1000,
+        on_cycle=on_cycle,
+        trace=trace,  # type: ignore[arg-type]  # an array's append, preallocated
     )
     if args.fifo:
         print(set_fifo_priority(args.fifo) or f"SCHED_FIFO priority {args.fifo}")
@@ -208,17 +304,27 @@ def main(argv: list[str] | None = None) -> int:
 
         loop.run_once = run_once  # type: ignore[method-assign]
     else:
-        orig_cycle = loop._cycle
+        assert isinstance(loop, RadarTriggeredLoop)
+        orig_cycle, orig_wait, orig_status = loop._cycle, loop._wait, loop.status_now
+        thread_ns, clock = time.thread_time_ns, time.monotonic_ns
 
-        thread_ns = time.thread_time_ns
+        def wait(deadline_ns: int) -> tuple[int, int]:
+            wait_entry.append(clock())
+            wait_deadline.append(deadline_ns)
+            return orig_wait(deadline_ns)
+
+        def status_now(t_ns: int) -> bool:
+            starts.append(t_ns)  # run_once's own start stamp, the one its lateness uses
+            return orig_status(t_ns)
 
         def one_cycle(send_status: bool) -> None:
-            t0, c0 = time.monotonic_ns(), thread_ns()
-            starts.append(t0)
+            t0, c0 = clock(), thread_ns()
             orig_cycle(send_status)
             cycle_cpu.append(thread_ns() - c0)
-            cycle_wall.append(time.monotonic_ns() - t0)
+            cycle_wall.append(clock() - t0)
 
+        loop._wait = wait  # type: ignore[method-assign]
+        loop.status_now = status_now  # type: ignore[method-assign]
         loop._cycle = one_cycle  # type: ignore[method-assign]
     sender = None
     if args.trigger == "radar" and not args.no_traffic and child is None:
@@ -237,9 +343,10 @@ def main(argv: list[str] | None = None) -> int:
         peer.shutdown()
 
     period = loop.period_ns
-    intervals = [b - a for a, b in itertools.pairwise(starts)]
+    starts_l, trace_l = starts.values(), trace.values()
+    intervals = [b - a for a, b in itertools.pairwise(starts_l)]
     errors = sorted(abs(i - period) for i in intervals)
-    late = sorted(trace)
+    late = sorted(trace_l)
     print(
         f"bench_period: {loop.cycles} cycles in {wall:.1f} s at {1e9 / period:.0f} Hz, "
         f"trigger {args.trigger}, spin margin {args.spin_margin_us} us, "
@@ -263,38 +370,15 @@ def main(argv: list[str] | None = None) -> int:
             f"  p99.9 {pct(gaps, 0.999):7.1f} us  max {gaps[-1] / 1000:8.1f} us; "
             f"{sum(g > 2_200_000 for g in gaps)} above 2.2 ms (target: none but the host's)"
         )
-        # every cycle appends its lateness (trace, in run_once) then its start (_cycle)
-        spun_late = sum(
-            1
-            for i in range(1, len(starts))
-            if starts[i] - starts[i - 1] > 2_200_000 and trace[i] > args.spin_margin_us * 1000
+        _explain_gaps(
+            starts_l,
+            wait_entry.values(),
+            wait_deadline.values(),
+            cycle_wall.values(),
+            overruns_after.values(),
+            args.spin_margin_us * 1000,
         )
-        print(
-            f"    of those, {spun_late} began more than the spin margin behind their deadline: "
-            "the loop was spinning and the host did not run it (the host's stalls)"
-        )
-        # the others: the cycle before ended after its next deadline (an overrun)?
-        for i in range(1, min(len(starts), len(overruns_after), len(cycle_wall))):
-            gap = starts[i] - starts[i - 1]
-            if gap <= 2_200_000 or trace[i] > args.spin_margin_us * 1000:
-                continue
-            ran_over = overruns_after[i - 1] > (overruns_after[i - 2] if i >= 2 else 0)
-            print(
-                f"    gap {gap / 1e6:.2f} ms before cycle {i}: the cycle before took "
-                f"{cycle_wall[i - 1] / 1e6:.2f} ms of wall time and "
-                f"{cycle_cpu[i - 1] / 1e6:.2f} ms of its thread's CPU"
-                + (
-                    ", no deadline missed"
-                    if not ran_over
-                    else " and ran past its next deadline: "
-                    + (
-                        "the host did not run it mid-cycle (wall far above CPU)"
-                        if cycle_wall[i - 1] > 2 * cycle_cpu[i - 1]
-                        else "its own compute"
-                    )
-                )
-            )
-        sl = sorted(sensor_late)
+        sl = sorted(sensor_late.values())
         if sl:
             print(
                 f"  the sensor thread's own wake-ups, the same time: late by p50 "
@@ -305,6 +389,9 @@ def main(argv: list[str] | None = None) -> int:
             f"lateness behind the frame or deadline p50 {pct(late, 0.5):6.1f} us  p99 "
             f"{pct(late, 0.99):7.1f} us  max {late[-1] / 1000:8.1f} us"
         )
+    dropped = sum(r.dropped for r in (trace, starts, cycle_wall, wait_entry, sensor_late))
+    if dropped:
+        print(f"  (records full: {dropped} values not recorded)")
     print(f"  missed deadlines (overruns): {loop.overruns}   (target 0 over 60 s)")
     print(f"  CPU used: {100.0 * cpu / wall:.0f} % of one core")
     print(f"  {machine_tail(20_000)}")
