@@ -12,6 +12,13 @@
 
 Each event that distracts the ego's driver is an *injected emergency*; :attr:`fired` has
 (event, time, vehicle) of each, for the campaign's avoided share and impact speed.
+
+An event on the lead with ``within_m`` (the injected ``brake`` emergencies) also waits for a
+lead that has been the ego's lead for ``LEAD_SETTLED_S``, SUMO's lane-change duration: SUMO
+makes a car that starts changing into the ego's lane its leader at once, while it is still
+wholly in the next lane. Firing then was a cut-in and a hard braking in one, unavoidable
+(docs/traffic.md, "Injected events": seed 1920825775 at 1470.2 s, a car 10.9 m ahead,
+3.5 m to the left, braking at 8.9 m/s^2).
 """
 
 from __future__ import annotations
@@ -23,6 +30,9 @@ from hil_sim.traffic.spec import TrafficEvent
 from hil_sim.traffic.world import EGO, World
 
 CUT_IN_HOLD_S = 4.0
+#: an event on the lead with ``within_m`` waits for a lead that has been the lead this long:
+#: SUMO's lane change (``--lanechange.duration``, world.py), so that it is in the lane
+LEAD_SETTLED_S = 2.0
 #: an event on the lead waits this long at most for the lead to come within ``within_m``
 LATE_S = 120.0
 
@@ -44,12 +54,18 @@ class Events:
     _lane_change_next: list[tuple[str, int]] = field(default_factory=list)
     _release_at: list[tuple[float, str]] = field(default_factory=list)
     _n: int = 0
+    _lead_id: str | None = None
+    _lead_since_s: float = 0.0
 
     def update(self, t_s: float) -> bool:
         """Fire what is due at ``t_s``, step what runs; True when the driver is to be
         distracted now."""
         w = self.world
         distract = False
+        lead = w.leader
+        lead_id = lead.vehicle_id if lead is not None else None
+        if lead_id != self._lead_id:
+            self._lead_id, self._lead_since_s = lead_id, t_s
         for changing, lane in self._lane_change_next:
             if w.exists(changing):
                 w.change_lane(changing, lane)
@@ -57,7 +73,7 @@ class Events:
         waiting: list[TrafficEvent] = []
         while self.pending and self.pending[0].time_s <= t_s + 1e-9:
             ev = self.pending.pop(0)
-            if not self._lead_close(ev):
+            if not self._lead_close(ev, t_s):
                 if t_s - ev.time_s < LATE_S:
                     waiting.append(ev)
                 continue
@@ -73,12 +89,14 @@ class Events:
                 w.hold_speed(released, None)
         return distract
 
-    def _lead_close(self, ev: TrafficEvent) -> bool:
-        """An event on the lead with ``within_m``: is the lead that close now?"""
+    def _lead_close(self, ev: TrafficEvent, t_s: float) -> bool:
+        """An event on the lead with ``within_m``: is the lead that close now, and has it
+        been the lead for ``LEAD_SETTLED_S`` (in the lane, not changing into it)?"""
         if ev.kind not in ("brake", "cut_out") or ev.vehicle != "lead" or ev.within_m == math.inf:
             return True
         lead = self.world.leader
-        return lead is not None and lead.gap_m <= ev.within_m
+        settled = t_s - self._lead_since_s >= LEAD_SETTLED_S - 1e-9
+        return lead is not None and lead.gap_m <= ev.within_m and settled
 
     def _target(self, name: str) -> str | None:
         if name == "lead":

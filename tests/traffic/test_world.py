@@ -151,3 +151,57 @@ def test_the_truth_log_says_what_prompted_an_activation() -> None:
     assert log.prompted(1.2) and log.prompted(2.4) and not log.prompted(2.6)
     assert log.lowest_ttc_s(2.0) == 2.5 and log.lowest_ttc_s(2.9) == 10.0
     assert log.where(2.0) == pytest.approx((2.0, 0.0), abs=0.011)
+
+
+def test_an_injected_lead_braking_waits_for_a_lead_settled_in_the_lane() -> None:
+    """SUMO makes a car that starts changing into the ego's lane its leader at once, while
+    it is still wholly in the next lane; an injected braking of "the lead" fired then was a
+    cut-in and a hard braking in one (seed 1920825775 of traffic_highway_toyota at 1470.2 s:
+    10.9 m ahead, 3.5 m to the left, 8.9 m/s^2, unavoidable). It waits for the car to have
+    been the lead for SUMO's lane change (events.LEAD_SETTLED_S)."""
+    from hil_sim.traffic.events import LEAD_SETTLED_S
+    from hil_sim.traffic.radar import to_radar
+
+    doc = _doc(
+        vehicles_placed=[{"id": "adjacent", "lane_offset": 1, "gap_m": 12.0, "speed_kph": 90}],
+        events=[
+            {
+                "kind": "brake",
+                "vehicle": "lead",
+                "time_s": 0.5,
+                "decel_mps2": 8.0,
+                "within_m": 80.0,
+            },
+            {
+                "kind": "lane_change",
+                "vehicle": "adjacent",
+                "time_s": 1.0,
+                "lane_offset": 0,
+                "distract": False,
+            },
+        ],
+    )
+    sim = traffic_simulation(scenario_of(doc))
+    world = sim.world
+    assert isinstance(world, TrafficWorld)
+    became_lead_s = math.inf
+    lateral_m: dict[float, float] = {}  # the car's centre left of the ego's, per SUMO step
+    try:
+        while sim.t_s < 4.3 - 1e-9 and not sim.finished:
+            sim.advance()
+            w = world.world
+            if sim.tick % world.every == 0:
+                car = next(o for o in w.others_near() if o.vehicle_id == "adjacent")
+                lateral_m[round(sim.t_s, 2)] = to_radar(w.ego_pose, car.pose.x_m, car.pose.y_m)[1]
+            lead = w.leader
+            if lead is not None and lead.vehicle_id == "adjacent":
+                became_lead_s = min(became_lead_s, sim.t_s)
+    finally:
+        world.close()
+    # SUMO's leader while the car is still half in the next lane (here at the lane change's
+    # midpoint; a lane change SUMO's own driver decides on, at its start: the campaign's)
+    assert 1.0 < became_lead_s < 2.5 and lateral_m[round(became_lead_s, 2)] > 1.0
+    fired = [(t, v) for e, t, v in world.events.fired if e.kind == "brake"]
+    assert len(fired) == 1 and fired[0][1] == "adjacent"
+    assert fired[0][0] >= became_lead_s + LEAD_SETTLED_S - 0.02, fired
+    assert abs(lateral_m[round(fired[0][0], 2)]) < 0.2  # braking in the lane, not entering it
