@@ -5,8 +5,9 @@ selection)`` is pure (time passed in) and is called once per radar scan with eve
 the radar reported in it (Toyota TSS-P: 16 TRACK_A slots at 20 Hz; Honda Nidec: 16).
 The rules, their reasons and every parameter's default are in ``docs/tracks.md``:
 
-1. VALID = 0 reports are ignored; NEW_TRACK = 1 starts the slot's history afresh; a slot
-   not reported for ``track_timeout_s`` is forgotten.
+1. VALID = 0 reports are ignored (the slot's memory is dropped; a lead whose slot goes
+   invalid coasts as over a missed report, rule 5); NEW_TRACK = 1 starts the slot's history
+   afresh; a slot not reported for ``track_timeout_s`` is forgotten.
 2. A track is *confirmed* after ``confirm_samples`` consecutive valid reports.
 3. The path corridor follows the ego's predicted path, a circle of curvature
    ``yaw_rate / ego_speed`` (yaw rate low-passed, with a dead band for the sensor's bias
@@ -23,9 +24,10 @@ The rules, their reasons and every parameter's default are in ``docs/tracks.md``
    a car parked at a curve's entrance, dead ahead while the ego is on the straight, leaves
    the quick path as the ego turns in.
 5. The lead is the nearest eligible track; the current lead is kept unless another is
-   nearer by more than ``handover_margin_m``. When the lead's track misses a scan, the lead
-   coasts on the filter's prediction for at most ``max_coast_s`` (unless another eligible
-   track is nearer than the prediction by that margin).
+   nearer by more than ``handover_margin_m``. When the lead's track misses a scan or is
+   reported invalid, the lead coasts on the filter's prediction for at most ``max_coast_s``
+   (unless another eligible track is nearer than the prediction by that margin, or, for an
+   invalid slot, the same object is reported in another slot: the hand-over, rule 6).
 6. Hand-over: a new lead whose gap and relative speed agree with the current estimate
    (``same_object_gap_m``, ``same_object_speed_mps``) is the same object reported in another
    slot (the Toyota radar does this): the filter continues. Otherwise the filter restarts
@@ -568,13 +570,24 @@ def select_lead(
         best = current
 
     memories = tuple(new[k] for k in sorted(new))
-    # the lead's slot missed this scan (not reported, not invalid): it coasts on the
-    # prediction unless another eligible track is nearer by the hand-over margin
+    # the lead's slot has no valid report in this scan (not reported, or reported invalid:
+    # its memory is gone either way when invalid): the lead coasts on the prediction
+    # unless another eligible track is nearer by the hand-over margin. An invalid report
+    # ends the lead no sooner than a missing one: the radar moving the lead to another
+    # slot reports the old one invalid and the new one's first frame invalid too, and
+    # dropping the lead for that scan dropped a FULL braking 2 m behind the car (docs/
+    # tracks.md, rule 1)
     lead_mem = new.get(lead_id)
+    # (a slot reported invalid while the same object is reported valid in another: that is
+    # the hand-over below, not a coast)
+    swapped = best is not None and lead_pred is not None and _near(params, lead_pred, best)
     if (
         filt is not None
-        and lead_mem is not None
-        and lead_mem.last_t_s != now_s
+        and lead_id != NO_TRACK
+        and (
+            (lead_mem is not None and lead_mem.last_t_s != now_s)
+            or (lead_mem is None and not swapped)
+        )
         and now_s - state.lead_t_s <= params.max_coast_s + 1e-9
     ):
         pred = predict_to(fp, filt, now_s)

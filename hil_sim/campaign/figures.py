@@ -41,11 +41,15 @@ def heatmap(
     ylabel: str,
     title: str,
     cmap: str = "viridis",
-) -> bytes:
-    """Mean of ``z`` in each (x, y) bin, with the value written in the cell."""
+) -> bytes | None:
+    """Mean of ``z`` in each (x, y) bin, with the value written in the cell; None when no
+    run has all three finite (e.g. no impact speed in a campaign without collisions, or a
+    metric the runs do not have: traffic hours have no minimum gap)."""
     xs, ys, zs = (np.asarray(v, dtype=float) for v in (x, y, z))
     ok = np.isfinite(xs) & np.isfinite(ys) & np.isfinite(zs)
     xs, ys, zs = xs[ok], ys[ok], zs[ok]
+    if xs.size == 0:
+        return None
     xe, xl = _edges(xs)
     ye, yl = _edges(ys)
     ix = np.clip(np.searchsorted(xe, xs, side="right") - 1, 0, len(xl) - 1)

@@ -309,7 +309,8 @@ def _heatmap_section(rows: list[dict[str, Any]], campaign_text: str) -> str:
                 f"mean {metric} over {xk} x {yk}",
                 cmap,
             )
-            out.append(_img(png, f"heat map {metric}"))
+            if png is not None:
+                out.append(_img(png, f"heat map {metric}"))
     return "<h2>Heat maps</h2>" + "".join(out) if out else ""
 
 

@@ -109,3 +109,19 @@ def test_a_screenshot_shows_the_coloured_table(report: Path, tmp_path: Path) -> 
     assert len(colours) > 100  # text, tables and figures, not a blank page
     for rgb in (PASS_RGB, PARTIAL_RGB):
         assert np.any(np.all(np.abs(px - np.array(rgb)) <= 2, axis=-1)), rgb
+
+
+def test_a_heat_map_with_no_finite_value_is_left_out_not_a_traceback() -> None:
+    """Traffic hours have no minimum gap and, without a collision, no impact speed: the
+    whole 20-run traffic_highway campaign's report once ended in an IndexError here."""
+    from hil_sim.campaign import figures
+    from hil_sim.campaign.report import _heatmap_section
+
+    nan = float("nan")
+    assert figures.heatmap([1.0, 2.0], [3.0, 4.0], [nan, nan], "x", "y", "t") is None
+    assert figures.heatmap([1.0, 2.0], [3.0, 4.0], [5.0, nan], "x", "y", "t") is not None
+    rows = [
+        {"status": "ok", "ego_speed_kph": 100.0, "lead_decel_mps2": d, "min_gap_m": nan}
+        for d in (0.0, 0.0)
+    ]
+    assert _heatmap_section(rows, "") == ""

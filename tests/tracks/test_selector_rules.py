@@ -222,7 +222,9 @@ def test_new_track_flag_restarts_the_slot_history() -> None:
     assert log[P.confirm_samples - 1][1].reason == "new_lead"
 
 
-def test_invalid_tracks_are_ignored_and_end_the_lead() -> None:
+def test_invalid_tracks_are_ignored_and_end_the_lead_as_a_missed_one() -> None:
+    """An invalid report is never selected; the lead's slot going invalid ends the lead
+    after the same coast as a missed report (``max_coast_s``), not at once."""
     ghost = Obj(2, 20.0, 0.0, 20.0, valid=False)
     lead = Obj(1, 40.0, 0.0, 20.0)
     w = World(20.0, [ghost, lead])
@@ -230,7 +232,35 @@ def test_invalid_tracks_are_ignored_and_end_the_lead() -> None:
     assert 2 not in ids(log)
     lead.valid = False
     log = w.run(0.3)
-    assert set(ids(log)) == {NO_TRACK}  # no coasting on an explicitly invalid track
+    coast = round(P.max_coast_s / SCAN_S)
+    assert [s.reason for _, s in log[:coast]] == ["coast"] * coast
+    assert set(ids(log[coast:])) == {NO_TRACK}
+    # and it must confirm again afterwards: the invalid report dropped its memory
+    lead.valid = True
+    log = w.run(0.3)
+    assert ids(log)[: P.confirm_samples - 1] == [NO_TRACK] * (P.confirm_samples - 1)
+
+
+def test_a_lead_moved_to_a_new_slot_whose_first_report_is_invalid_is_never_dropped() -> None:
+    """The radar moves the lead to another slot: the old slot reports invalid and the new
+    one's first frame is invalid too (as on the RAV4). The lead coasts over that scan and
+    the new slot continues it (an id swap): no scan without a lead, the filter kept. In
+    traffic (seed 1920825775, docs/traffic.md) the one scan without a lead ended a FULL
+    braking 2.1 m behind the car, closing at 5.7 m/s."""
+    a = Obj(3, 30.0, 0.0, 15.0, accel_mps2=-6.0)
+    w = World(20.0, [a])
+    w.run(1.0)
+    changes = w.state.lead_changes
+    b = Obj(9, a.x_m, a.y_m, a.speed_mps, accel_mps2=-6.0, valid=False, new_track=True)
+    a.valid = False
+    w.objs.append(b)
+    first = w.run(SCAN_S)
+    b.valid = True
+    w.objs.remove(a)
+    log = first + w.run(0.3)
+    assert all(s.lead_valid for _, s in log), [s.reason for _, s in log]
+    assert log[0][1].reason == "coast" and log[1][1].reason == "id_swap"
+    assert {s.track_id for _, s in log[1:]} == {9} and w.state.lead_changes == changes
 
 
 def test_missed_report_coasts_then_drops() -> None:
@@ -293,7 +323,10 @@ def test_a_stationary_object_elsewhere_does_not_inherit_the_lead() -> None:
     t_new = first_time(log, 11)
     assert t_new is not None
     assert t_new - log[0][0] >= P.stationary_confirm_s - 1e-9
-    assert not log[0][1].lead_valid
+    # the lost lead coasts (its slot reported invalid), then nothing until 11 is confirmed
+    coast = round(P.max_coast_s / SCAN_S)
+    assert {s.reason for _, s in log[:coast]} == {"coast"}
+    assert not any(s.lead_valid for t, s in log[coast:] if t < t_new)
 
 
 def test_duplicate_slots_of_one_object_do_not_flip_the_lead() -> None:
