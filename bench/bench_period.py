@@ -143,6 +143,7 @@ def _explain_gaps(
     entries: list[int],
     deadlines: list[int],
     walls: list[int],
+    cpus: list[int],
     overruns_after: list[int],
     spin_ns: int,
 ) -> None:
@@ -151,7 +152,9 @@ def _explain_gaps(
     ``starts[i - 1]`` and took ``walls[i - 1]``. One of, in this order:
 
     - **overrun**: the deadline itself lies more than 2.2 ms after the cycle before's start:
-      that cycle ended past its next deadline, which moved on a period (a missed deadline);
+      that cycle ended past its next deadline, which moved on a period (a missed deadline).
+      "preempted" when that cycle's wall time was more than twice its thread's CPU time
+      (the host stopped the process mid-cycle), else "its own compute";
     - **late into its wait**: the wait began less than the spin margin before its deadline:
       the time between the cycle before's end and the wait (this loop's and the bench's
       bookkeeping, a collection, or the host stopping the process there);
@@ -161,16 +164,25 @@ def _explain_gaps(
       same thing measured on a plain sleep.
     """
     n = min(len(starts), len(entries), len(deadlines))
-    kinds = {"overrun": 0, "late into its wait": 0, "woken late": 0}
+    kinds = {
+        "overrun, preempted": 0,
+        "overrun, its own compute": 0,
+        "late into its wait": 0,
+        "woken late": 0,
+    }
     for i in range(1, n):
         gap = starts[i] - starts[i - 1]
         if gap <= GAP_NS:
             continue
         d, e = deadlines[i], entries[i]
         if d - starts[i - 1] > GAP_NS:
-            kind = "overrun"
+            wall, cpu = walls[i - 1], cpus[i - 1]
+            kind = "overrun, preempted" if wall > 2 * cpu else "overrun, its own compute"
             ran = overruns_after[i - 1] - (overruns_after[i - 2] if i >= 2 else 0)
-            why = f"the cycle before took {walls[i - 1] / 1e6:.2f} ms, {ran} deadline(s) missed"
+            why = (
+                f"the cycle before took {wall / 1e6:.2f} ms of wall time and {cpu / 1e6:.2f} ms "
+                f"of CPU, {ran} deadline(s) missed"
+            )
         elif e > d - spin_ns:
             kind = "late into its wait"
             end = starts[i - 1] + walls[i - 1] if i - 1 < len(walls) else starts[i - 1]
@@ -187,7 +199,7 @@ def _explain_gaps(
     print(
         "    gaps above 2.2 ms by cause: "
         + ", ".join(f"{k} {v}" for k, v in kinds.items())
-        + " (woken late: the host's stalls, as the wake-up tail below)"
+        + " (woken late and preempted: the host's stalls, as the wake-up tail below)"
     )
 
 
@@ -375,6 +387,7 @@ def main(argv: list[str] | None = None) -> int:
             wait_entry.values(),
             wait_deadline.values(),
             cycle_wall.values(),
+            cycle_cpu.values(),
             overruns_after.values(),
             args.spin_margin_us * 1000,
         )
