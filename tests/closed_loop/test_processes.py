@@ -11,6 +11,8 @@ from pathlib import Path
 
 import pytest
 
+from hil_sim.scenario import load_scenario
+from hil_sim.spawn import controller_config, to_toml
 from tests.closed_loop.harness import run_in_process
 
 
@@ -32,9 +34,13 @@ def _bus_args() -> list[str]:
 @pytest.mark.slow
 def test_paper_full_across_processes_over_udp_multicast(tmp_path: Path) -> None:
     bus = _bus_args()
+    # the daemon started by hand is told the simulator's radar, as closed-loop tells it
+    # (docs/simulator.md): without it aebd takes RADAR_LEAD for a real radar's and filters
+    config = tmp_path / "aebd.toml"
+    config.write_text(to_toml(controller_config(load_scenario("paper_full"), {})))
     daemon_log = (tmp_path / "aebd.log").open("w")
     daemon = subprocess.Popen(
-        [sys.executable, "-m", "aebd", "run", "--clock", "bus", *bus],
+        [sys.executable, "-m", "aebd", "run", "--clock", "bus", "--config", str(config), *bus],
         stdout=daemon_log,
         stderr=subprocess.STDOUT,
     )
