@@ -58,3 +58,47 @@ def wake_tail(n: int = 2000, sleep_s: float = 0.0005) -> str:
         f"{percentile_us(late, 0.5):.0f} us, p99 {percentile_us(late, 0.99):.0f} us, p99.9 "
         f"{percentile_us(late, 0.999):.0f} us, max {late[-1] / 1000:.0f} us"
     )
+
+
+def stalls(seconds: float, sleep_s: float = 0.0015, threshold_s: float = 0.0002) -> str:
+    """The host's stalls of a plain sleeper, over ``seconds``: how often ``time.sleep``
+    returns more than ``threshold_s`` late (one line). Run beside or right after a loop's
+    benchmark, at the loop's priority, over a comparable time: the rare stalls that a
+    benchmark's gaps blame on the host are too rare for :func:`wake_tail`'s one second."""
+    clock = time.monotonic_ns
+    period_ns, limit_ns = round(sleep_s * 1e9), round(threshold_s * 1e9)
+    late: list[int] = []
+    t_end = clock() + round(seconds * 1e9)
+    while clock() < t_end:
+        t0 = clock()
+        time.sleep(sleep_s)
+        late.append(clock() - t0 - period_ns)
+    late.sort()
+    over = [x for x in late if x > limit_ns]
+    far = sum(x > 5 * limit_ns // 2 for x in over)
+    return (
+        f"a {sleep_s * 1e3:g} ms sleep, {len(late)} times in {seconds:g} s: late by p50 "
+        f"{percentile_us(late, 0.5):.0f} us, p99.9 {percentile_us(late, 0.999):.0f} us, max "
+        f"{late[-1] / 1000:.0f} us; {len(over)} more than {threshold_s * 1e3:g} ms late "
+        f"({len(over) / seconds:.2f} a second), {far} more than {threshold_s * 2.5e3:g} ms"
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m tools.timing --stalls SECONDS [--fifo PRIO]``: :func:`stalls`."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description="the host's stalls of a plain sleeper")
+    ap.add_argument("--stalls", type=float, default=60.0, metavar="SECONDS")
+    ap.add_argument("--fifo", type=int, default=0, metavar="PRIO", help="SCHED_FIFO priority")
+    args = ap.parse_args(argv)
+    if args.fifo:
+        from aebd.runtime.rt_setup import set_fifo_priority
+
+        print(set_fifo_priority(args.fifo) or f"SCHED_FIFO priority {args.fifo}")
+    print(stalls(args.stalls))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
