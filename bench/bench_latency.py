@@ -66,7 +66,7 @@ import can
 from aebd import native
 from aebd.codec import AebStatus, decode
 from aebd.icd import STATUS_ID
-from aebd.runtime.inputs import ICD_RADAR_DEFAULTS
+from aebd.runtime.inputs import EXACT_ICD_RADAR
 from aebd.runtime.rt_setup import set_fifo_priority
 from tools.latency_sensors import Icd, Toyota
 from tools.timing import machine_tail, wake_tail
@@ -346,7 +346,7 @@ def main(argv: list[str] | None = None) -> int:
             + ("[lead_consistency]\nenabled = false\n" if args.no_lead_consistency else "")
             # the probe's radar is exact and says so (aebd's default assumes a real one,
             # whose estimator would smooth the probe's step over several samples)
-            + ("[estimator]\n" + "".join(f"{k} = 0.0\n" for k in ICD_RADAR_DEFAULTS))
+            + ("[estimator]\n" + "".join(f"{k} = {v}\n" for k, v in EXACT_ICD_RADAR.items()))
         )
     a, b = (float(x) for x in args.gaps.split(","))
     if args.socketcan and args.path != "icd":

@@ -119,14 +119,6 @@ class Record:
         else:
             self.dropped += 1
 
-    def __len__(self) -> int:
-        return self.n
-
-    def __getitem__(self, i: int) -> int:
-        if not 0 <= i < self.n:
-            raise IndexError(i)
-        return self.buf[i]
-
     def values(self) -> list[int]:
         return self.buf[: self.n].tolist()
 

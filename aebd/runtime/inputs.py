@@ -48,6 +48,8 @@ ICD_RADAR_DEFAULTS: Final[dict[str, float]] = {
     "rel_speed_std_mps": 0.05,
     "rel_accel_std_mps2": 0.1,
 }
+#: An exact radar, declared (the simulator's default one): those four keys at 0.
+EXACT_ICD_RADAR: Final[dict[str, float]] = dict.fromkeys(ICD_RADAR_DEFAULTS, 0.0)
 
 _NO_RADAR: Final = RadarLead(lead_valid=False, gap_m=0.0, rel_speed_mps=0.0, rel_accel_mps2=0.0)
 _NO_WHEELS: Final = WheelSpeeds(fl_radps=0.0, fr_radps=0.0, rl_radps=0.0, rr_radps=0.0)

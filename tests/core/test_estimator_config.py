@@ -13,7 +13,7 @@ from aebd.codec import load_database
 from aebd.config import AebdConfig, ConfigError, load_config, parse_config
 from aebd.core.params import LeadEstimatorParams
 from aebd.runtime.cycle import ControlCycle
-from aebd.runtime.inputs import ICD_RADAR_DEFAULTS
+from aebd.runtime.inputs import EXACT_ICD_RADAR, ICD_RADAR_DEFAULTS
 
 ETC = Path(__file__).resolve().parents[2] / "etc" / "aebd.toml"
 
@@ -43,7 +43,7 @@ def test_an_icd_radar_is_real_unless_declared() -> None:
 
     part = icd({"estimator": {"gap_std_m": 0.2}})
     assert part.gap_std_m == 0.2 and part.latency_s == ICD_RADAR_DEFAULTS["latency_s"]
-    exact = {"estimator": {k: 0.0 for k in ICD_RADAR_DEFAULTS}}
+    exact = {"estimator": dict(EXACT_ICD_RADAR)}
     assert not icd(exact).active
     # the seed's profile: mode = "off", whatever the radar
     assert not icd({"algorithm": {"profile": "paper"}}).active

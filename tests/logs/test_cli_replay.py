@@ -9,7 +9,7 @@ import pytest
 from aebd.cli import main as aebd_main
 from aebd.codec import AebDatabase
 from aebd.config import load_config
-from aebd.runtime.inputs import ICD_RADAR_DEFAULTS
+from aebd.runtime.inputs import EXACT_ICD_RADAR
 from tests.logs.conftest import write_log
 from tools.synth_log import SynthScenario, synth_frames
 
@@ -49,7 +49,7 @@ def test_ignore_e2e_compares_a_log_that_starts_late(
     toy loop's radar is exact and declared so, to both runs: a real radar's estimator
     (the default) would start from another state in the cut log than in the whole run."""
     config = tmp_path / "exact.toml"
-    config.write_text("[estimator]\n" + "".join(f"{k} = 0.0\n" for k in ICD_RADAR_DEFAULTS))
+    config.write_text("[estimator]\n" + "".join(f"{k} = {v}\n" for k, v in EXACT_ICD_RADAR.items()))
     exact = load_config(config)
     whole = write_log(tmp_path / "whole.log", synth_frames(db, SynthScenario(ticks=3000), exact))
     lines = whole.read_text().splitlines(keepends=True)
