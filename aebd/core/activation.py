@@ -21,7 +21,9 @@ where a zone is entered, never to end one:
 - FULL: ``required_decel(system_delay_s) >= full_min_decel_mps2``;
 - the warning, tied to the driver's reaction (not TTC* < 6 s alone):
   ``required_decel(fcw_reaction_s) >= fcw_min_decel_mps2``: what the driver would have to
-  brake after a reaction time, which is what a warning is for.
+  brake after a reaction time, which is what a warning is for; and the ego at least at
+  ``fcw_min_speed_mps`` (10 km/h): below it a contact is at most a bump at the ego's own
+  speed, a warning in a creeping queue is a nuisance, and the braking zones still act.
 
 The TTC* thresholds stay: a zone needs both. ``enabled = false`` lets every zone start on
 TTC* alone, the seed's behaviour exactly. Pure: plain floats and ``math``.
@@ -54,6 +56,10 @@ class ActivationParams:
     full_min_decel_mps2: float = 3.0
     fcw_reaction_s: float = 1.5
     fcw_min_decel_mps2: float = 2.5
+    #: The warning needs the ego at least this fast (m/s; 10 km/h, the lowest speed of the
+    #: Euro NCAP CCRs grid, which is judged on braking; docs/algorithm.md 11). The braking
+    #: zones have no such floor.
+    fcw_min_speed_mps: float = 2.78
     #: How long TTC* and the warning's test must hold, without a break, before the warning
     #: rises (s; 0: at once). Against the short warnings of the estimated car paths
     #: (docs/naturalistic.md); braking because of TTC* warns at once, and with
@@ -69,6 +75,8 @@ class ActivationParams:
         for name in ("partial_min_decel_mps2", "full_min_decel_mps2", "fcw_min_decel_mps2"):
             value = getattr(self, name)
             require(s, name, value, 0.0 <= value <= 15.0, "must be in [0, 15]")
+        v = self.fcw_min_speed_mps
+        require(s, "fcw_min_speed_mps", v, 0.0 <= v <= 20.0, "must be in [0, 20]")
 
 
 def required_decel_mps2(
@@ -162,5 +170,5 @@ def activation_gate(
     return Gate(
         d_sys >= p.partial_min_decel_mps2,
         d_sys >= p.full_min_decel_mps2,
-        d_fcw >= p.fcw_min_decel_mps2,
+        d_fcw >= p.fcw_min_decel_mps2 and ego_speed_mps >= p.fcw_min_speed_mps,
     )

@@ -93,6 +93,24 @@ def test_gate_zones() -> None:
     assert activation_gate(off, False, 5.0, 5.0, 0.0, 1.0, 0.0, False) is OPEN
 
 
+def test_no_warning_creeping_in_a_queue() -> None:
+    """The real set's creep (OpenACC, Toyota path): 0.71 m/s, 0.96 m behind a stopped
+    lead. Contact within the reaction time, so the warning's deceleration test holds; the
+    speed floor keeps it quiet, and braking stays possible."""
+    p = ActivationParams()
+    g = activation_gate(p, True, 0.96, -0.71, 0.0, 0.71, 0.0, False)
+    assert not g.fcw
+    # the braking zones have no floor: 7 km/h, 0.5 m from a stopped car
+    g = activation_gate(p, True, 0.5, -2.0, 0.0, 2.0, 0.0, False)
+    assert g.partial and g.full and not g.fcw
+    assert activation_gate(
+        ActivationParams(fcw_min_speed_mps=0.0), True, 0.96, -0.71, 0.0, 0.71, 0.0, False
+    ).fcw
+    # just above the floor, the same geometry warns
+    v = p.fcw_min_speed_mps
+    assert activation_gate(p, True, 0.96 * v / 0.71, -v, 0.0, v, 0.0, False).fcw
+
+
 @pytest.mark.parametrize(
     ("field", "value"),
     [
@@ -100,6 +118,7 @@ def test_gate_zones() -> None:
         ("fcw_reaction_s", 4.0),
         ("full_min_decel_mps2", 16.0),
         ("partial_min_decel_mps2", math.nan),
+        ("fcw_min_speed_mps", -1.0),
     ],
 )
 def test_bad_parameters(field: str, value: float) -> None:
