@@ -22,7 +22,7 @@ where a zone is entered, never to end one:
 - the warning, tied to the driver's reaction (not TTC* < 6 s alone):
   ``required_decel(fcw_reaction_s) >= fcw_min_decel_mps2``: what the driver would have to
   brake after a reaction time, which is what a warning is for; and the ego at least at
-  ``fcw_min_speed_mps`` (10 km/h): below it a contact is at most a bump at the ego's own
+  ``fcw_min_speed_mps`` (just under 10 km/h): below it a contact is at most a bump at the ego's own
   speed, a warning in a creeping queue is a nuisance, and the braking zones still act.
 
 The TTC* thresholds stay: a zone needs both. ``enabled = false`` lets every zone start on
@@ -56,10 +56,10 @@ class ActivationParams:
     full_min_decel_mps2: float = 3.0
     fcw_reaction_s: float = 1.5
     fcw_min_decel_mps2: float = 2.5
-    #: The warning needs the ego at least this fast (m/s; 10 km/h, the lowest speed of the
-    #: Euro NCAP CCRs grid, which is judged on braking; docs/algorithm.md 11). The braking
-    #: zones have no such floor.
-    fcw_min_speed_mps: float = 2.78
+    #: The warning needs the ego at least this fast (m/s; 9.9 km/h, just under the 10 km/h
+    #: where the Euro NCAP and R152 grids start, so that every cell of theirs may warn;
+    #: docs/algorithm.md 11). The braking zones have no such floor.
+    fcw_min_speed_mps: float = 2.75
     #: How long TTC* and the warning's test must hold, without a break, before the warning
     #: rises (s; 0: at once). Against the short warnings of the estimated car paths
     #: (docs/naturalistic.md); braking because of TTC* warns at once, and with
