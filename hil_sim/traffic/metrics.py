@@ -7,9 +7,11 @@ From the controller's AEB_STATUS (every 20 ms) and the run's truth
   PARTIAL_RECOVERY or PARTIAL_RELEASE from outside them, a **FULL** an entry into FULL;
 - each is **unprompted** when no object in the ego's lane had a true constant-acceleration
   TTC under 3 s at any time in the second before it (issue 25's definition). The TTC is
-  the ego's true one, its braking by aebd included, so an early and successful reaction to
-  a real emergency (partial braking from TTC* 5 s, FULL as the lead's braking outgrows
-  partial braking) can keep it above 3 s and count unprompted: ``n_KIND_unprompted_calm``
+  the true one with aebd's own braking taken out (the ego's acceleration held at what it
+  was when aebd's request became active, :mod:`hil_sim.traffic.truth`), so that a FULL
+  that follows partial braking against a real threat is prompted by it. A partial braking
+  started at TTC* 5 s against a lead braking hard still counts unprompted until the true
+  TTC is under 3 s (the definition's threshold is below the paper's 5 s): ``n_KIND_unprompted_calm``
   counts the unprompted ones outside every injected emergency's window too (from the event
   to ``EMERGENCY_WINDOW_S`` after it), and ``emergencies_json`` has the events' times;
 - an **injected emergency** (an event that distracts the ego's driver) is avoided when the

@@ -2,8 +2,10 @@
 
 Per SUMO step: the true constant-acceleration TTC of the ego's lead (the in-lane object
 ahead, ground truth), the intervals during which it was under ``PROMPT_TTC_S`` (3 s: an
-activation then is prompted), the smallest TTC of the run, and the ego's pose every
-``POSE_EVERY_S`` (where on the network an activation happened: the report's map).
+activation then is prompted) with the ego's deceleration by aebd taken out (the
+acceleration it had when aebd's request became active, held while it stays active: the
+threat aebd brakes against does not vanish from the count because aebd brakes), the
+smallest TTC of the run, and the ego's pose every ``POSE_EVERY_S`` (where on the network an activation happened: the report's map).
 """
 
 from __future__ import annotations
@@ -17,6 +19,12 @@ PROMPT_TTC_S = 3.0
 #: an activation counts as prompted by a TTC under 3 s from this long before it
 PROMPT_BEFORE_S = 1.0
 POSE_EVERY_S = 0.1
+
+
+def ego_accel_without_aeb_mps2(accel_mps2: float, aeb_active: bool, held_mps2: float) -> float:
+    """The ego's acceleration as prompting counts it: its own while aebd does not brake,
+    else ``held_mps2``, what it was when aebd's request became active (the driver's)."""
+    return held_mps2 if aeb_active else accel_mps2
 
 
 def ttc_constant_accel_s(gap_m: float, closing_mps: float, closing_accel_mps2: float) -> float:
@@ -49,10 +57,20 @@ class TruthLog:
     _next_pose_s: float = 0.0
     _ttc_since_pose_s: float = math.inf
 
-    def record(self, t_s: float, ttc_s: float, x_m: float, y_m: float, driven_m: float) -> None:
+    def record(
+        self,
+        t_s: float,
+        ttc_s: float,
+        x_m: float,
+        y_m: float,
+        driven_m: float,
+        prompt_ttc_s: float | None = None,
+    ) -> None:
+        """``ttc_s``: the true TTC; ``prompt_ttc_s``: the one that prompts (default the
+        same): the TTC without aebd's own braking (``ego_accel_without_aeb_mps2``)."""
         self.min_ttc_s = min(self.min_ttc_s, ttc_s)
         self.distance_m = driven_m
-        if ttc_s < PROMPT_TTC_S:
+        if (ttc_s if prompt_ttc_s is None else prompt_ttc_s) < PROMPT_TTC_S:
             if self._open_since is None:
                 self._open_since = t_s
         elif self._open_since is not None:

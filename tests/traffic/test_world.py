@@ -153,6 +153,37 @@ def test_the_truth_log_says_what_prompted_an_activation() -> None:
     assert log.where(2.0) == pytest.approx((2.0, 0.0), abs=0.011)
 
 
+def test_aebs_own_braking_does_not_unprompt_its_full() -> None:
+    """A lead braking at 8 m/s^2 50 m ahead at 25 m/s each; aebd brakes the ego at 6 m/s^2
+    from 0.3 s: the true TTC stays above 3 s, the one with aebd's braking taken out (the
+    driver's 0 m/s^2 held) falls under it, so what aebd does next is prompted."""
+    from hil_sim.traffic.truth import TruthLog, ego_accel_without_aeb_mps2, ttc_constant_accel_s
+
+    log, free = TruthLog(), 0.0
+    gap, v_e, v_l = 50.0, 25.0, 25.0
+    for k in range(150):
+        t, active = k * 0.01, k >= 30
+        a_e, a_l = (-6.0 if active else 0.0), -8.0
+        free = ego_accel_without_aeb_mps2(a_e, active, free)
+        log.record(
+            t,
+            ttc_constant_accel_s(gap, v_e - v_l, a_e - a_l),
+            0.0,
+            0.0,
+            v_e * t,
+            ttc_constant_accel_s(gap, v_e - v_l, free - a_l),
+        )
+        gap += (v_l - v_e) * 0.01
+        v_e, v_l = v_e + a_e * 0.01, v_l + a_l * 0.01
+    log.finish(1.5)
+    assert free == 0.0
+    assert log.min_ttc_s > 3.0  # the true motion, aebd's braking in it
+    assert log.prompted(1.4)  # ... and without it
+    plain = TruthLog()
+    plain.record(1.4, log.min_ttc_s, 0.0, 0.0, 0.0)
+    assert not plain.prompted(1.4)
+
+
 def test_an_injected_lead_braking_waits_for_a_lead_settled_in_the_lane() -> None:
     """SUMO makes a car that starts changing into the ego's lane its leader at once, while
     it is still wholly in the next lane; an injected braking of "the lead" fired then was a
