@@ -5,7 +5,8 @@ ahead, ground truth), the intervals during which it was under ``PROMPT_TTC_S`` (
 activation then is prompted) with the ego's deceleration by aebd taken out (the
 acceleration it had when aebd's request became active, held while it stays active: the
 threat aebd brakes against does not vanish from the count because aebd brakes), the
-smallest TTC of the run, and the ego's pose every ``POSE_EVERY_S`` (where on the network an activation happened: the report's map).
+smallest TTC of the run, and the ego's pose every ``POSE_EVERY_S`` (where on the network
+an activation happened: the report's map).
 """
 
 from __future__ import annotations
