@@ -14,6 +14,11 @@ The rules, their reasons and every parameter's default are in ``docs/tracks.md``
    and resolution), straight without a yaw rate. A track is in the corridor when its
    lateral distance from the path is within ``enter_half_width_m`` (the current lead:
    ``keep_half_width_m``, the hysteresis).
+   3b. A moving, closing track nearer than ``cut_in_max_range_m``, which the ego reaches
+   within ``cut_in_horizon_s``, is in the path when it overlaps the ego's swept path
+   (``swept_half_width_m + target_half_width_m``) now or, on its lateral speed toward the
+   path (an alpha-beta tracker), when the ego reaches it; only while the path is settled
+   (the two yaw filters agree within the dead band).
 4. Stationary objects (ground speed ``|ego + rel_speed| < moving_speed_mps``) are not a lead
    unless the track was seen moving (``moving_confirm_samples`` reports) during its life,
    or it sat squarely in the path (``stationary_half_width_m``) for
@@ -105,6 +110,22 @@ class TrackSelectorParams:
     enter_half_width_m: float = 1.2
     #: ... and within which the current lead stays in it (m): the hysteresis
     keep_half_width_m: float = 1.9
+    #: rule 3b, a car moving into the path: a moving, closing track nearer than this (m)
+    #: may enter on its lateral position predicted to when the ego reaches it ...
+    cut_in_max_range_m: float = 40.0
+    #: ... if the ego reaches it within this (s; range / closing speed: ttc_emerg_s's 2 s)
+    cut_in_horizon_s: float = 2.0
+    #: ... from its lateral speed relative to the path, when that is toward the path and at
+    #: least this (m/s; the track at least accel_init_span_s old) ...
+    cut_in_min_lat_speed_mps: float = 0.5
+    #: ... estimated by an alpha-beta tracker of its lateral distance from the path (the
+    #: gains per report, dimensionless)
+    lat_alpha: float = 0.5
+    lat_beta: float = 0.2
+    #: ... when the predicted centre is within the ego's swept half width (its half width and
+    #: a margin, m) plus the target's half width (a car's, m): an overlap, not the centre
+    swept_half_width_m: float = 1.1
+    target_half_width_m: float = 0.9
     #: nearest and farthest longitudinal distance considered (m)
     min_range_m: float = 0.5
     max_range_m: float = 200.0
@@ -154,6 +175,13 @@ class TrackSelectorParams:
             "enter_half_width_m",
             "keep_half_width_m",
             "max_range_m",
+            "cut_in_max_range_m",
+            "cut_in_horizon_s",
+            "cut_in_min_lat_speed_mps",
+            "swept_half_width_m",
+            "target_half_width_m",
+            "lat_alpha",
+            "lat_beta",
             "moving_speed_mps",
             "stationary_half_width_m",
             "stationary_max_range_m",
@@ -179,6 +207,8 @@ class TrackSelectorParams:
             value = getattr(self, name)
             if not (_isfinite(value) and value >= 0.0):
                 raise ValueError(f"tracks.{name} must be finite and >= 0, got {value!r}")
+        if not (self.lat_alpha <= 1.0 and self.lat_beta <= 2.0):
+            raise ValueError("tracks.lat_alpha must be <= 1 and tracks.lat_beta <= 2")
         if not _isfinite(self.yaw_deadband_radps) or self.yaw_deadband_radps < 0.0:
             raise ValueError("tracks.yaw_deadband_radps must be finite and >= 0")
         if self.confirm_samples < 1 or self.moving_confirm_samples < 1:
@@ -199,7 +229,9 @@ class TrackMemory:
     band, NaN while outside it; ``near_since_s`` the same, counted only while the track is
     also nearer than ``stationary_max_range_m``. ``anchor_*`` and ``mid_*`` are two older
     samples of the relative speed (the anchor one to two ``accel_init_span_s`` old once the
-    track is that old), for the track's own acceleration at a hand-over.
+    track is that old), for the track's own acceleration at a hand-over. ``path_dy_m`` and
+    ``lat_speed_mps`` are the alpha-beta tracker's lateral distance from the path and its
+    rate (rule 3b).
     """
 
     track_id: int
@@ -215,6 +247,8 @@ class TrackMemory:
     anchor_rel_speed_mps: float
     mid_t_s: float
     mid_rel_speed_mps: float
+    path_dy_m: float
+    lat_speed_mps: float
 
     def __init__(
         self,
@@ -231,6 +265,8 @@ class TrackMemory:
         anchor_rel_speed_mps: float,
         mid_t_s: float,
         mid_rel_speed_mps: float,
+        path_dy_m: float = 0.0,
+        lat_speed_mps: float = 0.0,
     ) -> None:
         object.__setattr__(self, "track_id", track_id)
         object.__setattr__(self, "last_t_s", last_t_s)
@@ -245,6 +281,8 @@ class TrackMemory:
         object.__setattr__(self, "anchor_rel_speed_mps", anchor_rel_speed_mps)
         object.__setattr__(self, "mid_t_s", mid_t_s)
         object.__setattr__(self, "mid_rel_speed_mps", mid_rel_speed_mps)
+        object.__setattr__(self, "path_dy_m", path_dy_m)
+        object.__setattr__(self, "lat_speed_mps", lat_speed_mps)
 
 
 @dataclass(frozen=True, slots=True, init=False)
@@ -410,6 +448,8 @@ def _remember(
             tr.rel_speed_mps,
             now_s,
             tr.rel_speed_mps,
+            dy,
+            0.0,
         )
     since = old.in_path_since_s
     if not square:
@@ -426,6 +466,13 @@ def _remember(
     if now_s - mid_t >= params.accel_init_span_s:  # the anchor stays 1-2 spans old
         anchor_t, anchor_v = mid_t, mid_v
         mid_t, mid_v = now_s, tr.rel_speed_mps
+    y, vy = old.path_dy_m, old.lat_speed_mps
+    dt = now_s - old.last_t_s
+    if dt > 0.0:  # the lateral alpha-beta tracker (rule 3b)
+        y += vy * dt
+        r = dy - y
+        y += params.lat_alpha * r
+        vy += params.lat_beta * r / dt
     return TrackMemory(
         tr.track_id,
         now_s,
@@ -440,7 +487,39 @@ def _remember(
         anchor_v,
         mid_t,
         mid_v,
+        y,
+        vy,
     )
+
+
+def _entering(params: TrackSelectorParams, m: TrackMemory, dy_m: float) -> bool:
+    """Rule 3b: a confirmed, moving, closing track near enough, which the ego reaches within
+    ``cut_in_horizon_s``, is in the path when it overlaps the ego's swept path (its centre
+    within ``swept_half_width_m`` plus ``target_half_width_m``) now, or will when the ego
+    reaches it: its lateral distance predicted on its lateral speed toward the path (at
+    least ``cut_in_min_lat_speed_mps``), or crossing the path. ``dy_m``: its lateral
+    distance from the path now."""
+    x = m.long_dist_m
+    closing = -m.rel_speed_mps
+    if not (x <= params.cut_in_max_range_m and closing > 0.0):
+        return False
+    if m.hits < params.confirm_samples or m.moving_hits < params.moving_confirm_samples:
+        return False
+    t = x / closing  # when the ego reaches it, at the present closing speed
+    if t > params.cut_in_horizon_s:
+        return False  # not soon: the corridor (rule 3) has time to take it
+    overlap = params.swept_half_width_m + params.target_half_width_m
+    if -overlap <= dy_m <= overlap:  # its near edge is inside the ego's swept path now
+        return True
+    if m.last_t_s - m.anchor_t_s < params.accel_init_span_s:
+        return False  # too young for a lateral speed
+    lat_speed = m.lat_speed_mps
+    if not (lat_speed * dy_m < 0.0 and abs(lat_speed) >= params.cut_in_min_lat_speed_mps):
+        return False  # not moving toward the path (or too slowly to tell from noise)
+    dy_pred = dy_m + lat_speed * t
+    if dy_pred * dy_m <= 0.0:  # crosses the path's centre line before the ego gets there
+        return True
+    return -overlap <= dy_pred <= overlap
 
 
 def _eligible(
@@ -450,6 +529,7 @@ def _eligible(
     lead_pred: LeadFilterState | None,
     curvature_pm: float,
     now_s: float,
+    path_settled: bool = False,
 ) -> bool:
     """Whether a track may be the lead in this scan: reported now, in range, inside the
     corridor (the entering width, the keeping width for the lead: rule 3), and confirmed by
@@ -463,8 +543,10 @@ def _eligible(
     dy = m.lat_dist_m - path_offset_m(params, curvature_pm, x)
     keep = params.keep_half_width_m
     if not (-keep <= dy <= keep):
-        return False
+        return path_settled and _entering(params, m, dy)
     if lead_pred is not None and _near(params, lead_pred, m):
+        return True
+    if path_settled and _entering(params, m, dy):
         return True
     half = keep if is_lead else params.enter_half_width_m
     if not (-half <= dy <= half) or m.hits < params.confirm_samples:
@@ -520,6 +602,14 @@ def select_lead(
     )
     kappa = path_curvature_pm(params, yaw_f, ego_speed_mps)
     kappa_q = path_curvature_pm(params, yaw_q, ego_speed_mps)
+    # rule 3b only on a settled path: the two yaw filters agree within the dead band (a
+    # turn-in or a heading correction moves the slow path across a track: no lateral speed)
+    v_path = (
+        ego_speed_mps
+        if ego_speed_mps > params.min_curvature_speed_mps
+        else (params.min_curvature_speed_mps)
+    )
+    settled = abs(kappa_q - kappa) * v_path <= params.yaw_deadband_radps
 
     old: dict[int, TrackMemory] = {m.track_id: m for m in state.memories}
     new: dict[int, TrackMemory] = {}
@@ -556,7 +646,7 @@ def select_lead(
     current: TrackMemory | None = None
     for m in new.values():
         is_lead = m.track_id == lead_id
-        if not _eligible(params, m, is_lead, lead_pred, kappa, now_s):
+        if not _eligible(params, m, is_lead, lead_pred, kappa, now_s, settled):
             continue
         if is_lead:
             current = m
