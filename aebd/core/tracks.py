@@ -492,13 +492,15 @@ def _remember(
     )
 
 
-def _entering(params: TrackSelectorParams, m: TrackMemory, dy_m: float) -> bool:
+def _entering(params: TrackSelectorParams, m: TrackMemory, dy_m: float, is_lead: bool) -> bool:
     """Rule 3b: a confirmed, moving, closing track near enough, which the ego reaches within
     ``cut_in_horizon_s``, is in the path when it overlaps the ego's swept path (its centre
     within ``swept_half_width_m`` plus ``target_half_width_m``) now, or will when the ego
     reaches it: its lateral distance predicted on its lateral speed toward the path (at
     least ``cut_in_min_lat_speed_mps``), or crossing the path. ``dy_m``: its lateral
-    distance from the path now."""
+    distance from the path now. The current lead has the corridor's hysteresis
+    (``keep_half_width_m - enter_half_width_m``) on that width: a lateral speed read a
+    little lower for a scan does not drop it."""
     x = m.long_dist_m
     closing = -m.rel_speed_mps
     if not (x <= params.cut_in_max_range_m and closing > 0.0):
@@ -509,6 +511,8 @@ def _entering(params: TrackSelectorParams, m: TrackMemory, dy_m: float) -> bool:
     if t > params.cut_in_horizon_s:
         return False  # not soon: the corridor (rule 3) has time to take it
     overlap = params.swept_half_width_m + params.target_half_width_m
+    if is_lead:
+        overlap += params.keep_half_width_m - params.enter_half_width_m
     if -overlap <= dy_m <= overlap:  # its near edge is inside the ego's swept path now
         return True
     if m.last_t_s - m.anchor_t_s < params.accel_init_span_s:
@@ -543,10 +547,10 @@ def _eligible(
     dy = m.lat_dist_m - path_offset_m(params, curvature_pm, x)
     keep = params.keep_half_width_m
     if not (-keep <= dy <= keep):
-        return path_settled and _entering(params, m, dy)
+        return path_settled and _entering(params, m, dy, is_lead)
     if lead_pred is not None and _near(params, lead_pred, m):
         return True
-    if path_settled and _entering(params, m, dy):
+    if path_settled and _entering(params, m, dy, is_lead):
         return True
     half = keep if is_lead else params.enter_half_width_m
     if not (-half <= dy <= half) or m.hits < params.confirm_samples:
