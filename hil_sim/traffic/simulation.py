@@ -35,7 +35,7 @@ from hil_sim.traffic.metrics import traffic_metrics
 from hil_sim.traffic.networks import layout
 from hil_sim.traffic.radar import Post, TrafficTrackRadar, posts_along
 from hil_sim.traffic.spec import TrafficEvent, TrafficSpec
-from hil_sim.traffic.truth import TruthLog, ego_accel_without_aeb_mps2, ttc_constant_accel_s
+from hil_sim.traffic.truth import FreeEgo, TruthLog, ttc_constant_accel_s
 from hil_sim.traffic.world import Other, Pose, TrafficError, World
 
 STEER_RATIO = 14.3
@@ -80,7 +80,8 @@ class TrafficWorld:
         self.driver = FollowingDriver(sim.scenario.driver, sim.scenario.plant.vehicle)
         self.events = Events(w, merged_events(spec, sim.scenario.duration_s, w.lanes_of_ego_road))
         self.truth = TruthLog()
-        self._accel_free_mps2 = 0.0  # the ego's, aebd's braking taken out (truth.py)
+        self._free: FreeEgo | None = None  # the ego without aebd's braking (truth.py)
+        self._accel_1_mps2 = 0.0  # the ego's acceleration at the last SUMO step
         self._wheelbase_m = sim.scenario.plant.vehicle.wheelbase_m
         self._set_lead(sim)
         self._t_s = 0.0
@@ -165,14 +166,22 @@ class TrafficWorld:
         v = max(sim.ego.speed_mps, 0.5)
         sim.steering_angle_rad = STEER_RATIO * math.atan(self._wheelbase_m * yaw / v)
         ld = sim.lead
-        active = sim.active_cmd.brake_req_active
-        a_free = ego_accel_without_aeb_mps2(sim.ego.accel_mps2, active, self._accel_free_mps2)
-        self._accel_free_mps2 = a_free
+        ego = sim.ego
+        if not sim.active_cmd.brake_req_active:
+            self._free = None
+        elif self._free is None:  # from the last step before aebd's braking: the driver's
+            self._free = FreeEgo(sim.t_s, ego.position_m, ego.speed_mps, self._accel_1_mps2)
+        self._accel_1_mps2 = ego.accel_mps2
         ttc = prompt = math.inf
         if sim.lead_visible:
-            closing = sim.ego.speed_mps - ld.speed_mps
-            ttc = ttc_constant_accel_s(sim.gap_m, closing, sim.ego.accel_mps2 - ld.accel_mps2)
-            prompt = ttc_constant_accel_s(sim.gap_m, closing, a_free - ld.accel_mps2)
+            ttc = ttc_constant_accel_s(
+                sim.gap_m, ego.speed_mps - ld.speed_mps, ego.accel_mps2 - ld.accel_mps2
+            )
+            prompt = ttc
+            if self._free is not None:
+                x_f, v_f, a_f = self._free.at(sim.t_s)
+                gap_f = sim.gap_m - (x_f - ego.position_m)
+                prompt = ttc_constant_accel_s(gap_f, v_f - ld.speed_mps, a_f - ld.accel_mps2)
         pose = w.ego_pose
         self.truth.record(sim.t_s, ttc, pose.x_m, pose.y_m, sim.ego.position_m, prompt)
 

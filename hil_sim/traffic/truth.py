@@ -2,9 +2,10 @@
 
 Per SUMO step: the true constant-acceleration TTC of the ego's lead (the in-lane object
 ahead, ground truth), the intervals during which it was under ``PROMPT_TTC_S`` (3 s: an
-activation then is prompted) with the ego's deceleration by aebd taken out (the
-acceleration it had when aebd's request became active, held while it stays active: the
-threat aebd brakes against does not vanish from the count because aebd brakes), the
+activation then is prompted) with aebd's braking taken out (while aebd's request is
+active, the ego goes on as :class:`FreeEgo` from the request's start, the driver's
+acceleration kept: the threat aebd brakes against does not vanish from the count because
+aebd brakes), the
 smallest TTC of the run, and the ego's pose every ``POSE_EVERY_S`` (where on the network
 an activation happened: the report's map).
 """
@@ -22,10 +23,25 @@ PROMPT_BEFORE_S = 1.0
 POSE_EVERY_S = 0.1
 
 
-def ego_accel_without_aeb_mps2(accel_mps2: float, aeb_active: bool, held_mps2: float) -> float:
-    """The ego's acceleration as prompting counts it: its own while aebd does not brake,
-    else ``held_mps2``, what it was when aebd's request became active (the driver's)."""
-    return held_mps2 if aeb_active else accel_mps2
+@dataclass(frozen=True, slots=True)
+class FreeEgo:
+    """The ego as it was when aebd's brake request became active: time, position, speed
+    and acceleration (the driver's), from which it goes on without aebd's braking."""
+
+    t_s: float
+    position_m: float
+    speed_mps: float
+    accel_mps2: float
+
+    def at(self, t_s: float) -> tuple[float, float, float]:
+        """(position, speed, acceleration) at ``t_s`` had aebd not braked: the
+        acceleration kept, the speed never below 0."""
+        dt = max(t_s - self.t_s, 0.0)
+        v0, a = self.speed_mps, self.accel_mps2
+        if a < 0.0 and v0 + a * dt <= 0.0:
+            stop = v0 / -a
+            return self.position_m + v0 * stop + 0.5 * a * stop * stop, 0.0, 0.0
+        return self.position_m + v0 * dt + 0.5 * a * dt * dt, v0 + a * dt, a
 
 
 def ttc_constant_accel_s(gap_m: float, closing_mps: float, closing_accel_mps2: float) -> float:
@@ -68,7 +84,7 @@ class TruthLog:
         prompt_ttc_s: float | None = None,
     ) -> None:
         """``ttc_s``: the true TTC; ``prompt_ttc_s``: the one that prompts (default the
-        same): the TTC without aebd's own braking (``ego_accel_without_aeb_mps2``)."""
+        same): the TTC without aebd's own braking (the ego as :class:`FreeEgo`)."""
         self.min_ttc_s = min(self.min_ttc_s, ttc_s)
         self.distance_m = driven_m
         if (ttc_s if prompt_ttc_s is None else prompt_ttc_s) < PROMPT_TTC_S:

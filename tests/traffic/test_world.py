@@ -155,33 +155,41 @@ def test_the_truth_log_says_what_prompted_an_activation() -> None:
 
 def test_aebs_own_braking_does_not_unprompt_its_full() -> None:
     """A lead braking at 8 m/s^2 50 m ahead at 25 m/s each; aebd brakes the ego at 6 m/s^2
-    from 0.3 s: the true TTC stays above 3 s, the one with aebd's braking taken out (the
-    driver's 0 m/s^2 held) falls under it, so what aebd does next is prompted."""
-    from hil_sim.traffic.truth import TruthLog, ego_accel_without_aeb_mps2, ttc_constant_accel_s
+    from 0.3 s: the true TTC stays above 3 s; the ego without aebd's braking (FreeEgo: the
+    driver's 0 m/s^2 kept from 0.3 s) would have come under it, so what aebd does next is
+    prompted."""
+    from hil_sim.traffic.truth import FreeEgo, TruthLog, ttc_constant_accel_s
 
-    log, free = TruthLog(), 0.0
-    gap, v_e, v_l = 50.0, 25.0, 25.0
-    for k in range(150):
+    log = TruthLog()
+    x_e, v_e, x_l, v_l = 0.0, 25.0, 50.0, 25.0
+    free: FreeEgo | None = None
+    for k in range(200):
         t, active = k * 0.01, k >= 30
         a_e, a_l = (-6.0 if active else 0.0), -8.0
-        free = ego_accel_without_aeb_mps2(a_e, active, free)
-        log.record(
-            t,
-            ttc_constant_accel_s(gap, v_e - v_l, a_e - a_l),
-            0.0,
-            0.0,
-            v_e * t,
-            ttc_constant_accel_s(gap, v_e - v_l, free - a_l),
-        )
-        gap += (v_l - v_e) * 0.01
-        v_e, v_l = v_e + a_e * 0.01, v_l + a_l * 0.01
-    log.finish(1.5)
-    assert free == 0.0
+        if active and free is None:
+            free = FreeEgo(t, x_e, v_e, 0.0)
+        prompt = ttc = ttc_constant_accel_s(x_l - x_e, v_e - v_l, a_e - a_l)
+        if free is not None:
+            x_f, v_f, a_f = free.at(t)
+            prompt = ttc_constant_accel_s(x_l - x_f, v_f - v_l, a_f - a_l)
+        log.record(t, ttc, 0.0, 0.0, x_e, prompt)
+        x_e, v_e = x_e + v_e * 0.01 + 0.5 * a_e * 1e-4, v_e + a_e * 0.01
+        x_l, v_l = x_l + v_l * 0.01 + 0.5 * a_l * 1e-4, v_l + a_l * 0.01
+    log.finish(2.0)
     assert log.min_ttc_s > 3.0  # the true motion, aebd's braking in it
-    assert log.prompted(1.4)  # ... and without it
+    assert log.prompted(1.9)  # ... and without it
     plain = TruthLog()
-    plain.record(1.4, log.min_ttc_s, 0.0, 0.0, 0.0)
-    assert not plain.prompted(1.4)
+    plain.record(1.9, log.min_ttc_s, 0.0, 0.0, 0.0)
+    assert not plain.prompted(1.9)
+
+
+def test_the_free_ego_keeps_the_drivers_acceleration_and_stops() -> None:
+    from hil_sim.traffic.truth import FreeEgo
+
+    free = FreeEgo(10.0, 100.0, 20.0, -2.0)
+    assert free.at(11.0) == pytest.approx((119.0, 18.0, -2.0))
+    assert free.at(30.0) == pytest.approx((200.0, 0.0, 0.0))  # stopped after 10 s, 100 m
+    assert free.at(9.0) == pytest.approx((100.0, 20.0, -2.0))
 
 
 def test_an_injected_lead_braking_waits_for_a_lead_settled_in_the_lane() -> None:
