@@ -3,9 +3,10 @@
 - ``brake``: the vehicle (``lead``: the ego's lead at that time) brakes at ``decel_mps2``
   (no limit of its driver model: speed mode 0) down to ``until_speed_mps``, holds that
   speed ``hold_s``, then drives on its own again.
-- ``cut_in``: a car is put in the next lane ``gap_m`` ahead of the ego at the ego's speed
-  plus ``rel_speed_mps`` and, one step later, changes into the ego's lane (no courtesy:
-  lane-change mode 0); it holds its speed for 4 s.
+- ``cut_in``: a car is put in the next lane ``gap_m`` ahead of the ego (its rear bumper
+  abreast of the ego lane's point ``gap_m`` ahead of the ego's front bumper, measured along
+  the ego's lane) at the ego's speed plus ``rel_speed_mps`` and, one step later, changes
+  into the ego's lane (no courtesy: lane-change mode 0); it holds its speed for 4 s.
 - ``cut_out``: the lead changes to the next lane, revealing what is ahead of it (a placed
   vehicle at speed 0 is a stopped car).
 - ``lane_change``: a placed vehicle to the lane ``lane_offset`` from the ego's.
@@ -30,6 +31,8 @@ from hil_sim.traffic.spec import TrafficEvent
 from hil_sim.traffic.world import EGO, World
 
 CUT_IN_HOLD_S = 4.0
+#: the cut-in's vehicle type ("car", demand.py)
+CAR_LENGTH_M = 4.6
 #: an event on the lead with ``within_m`` waits for a lead that has been the lead this long:
 #: SUMO's lane change (``--lanechange.duration``, world.py), so that it is in the lane
 LEAD_SETTLED_S = 2.0
@@ -118,8 +121,13 @@ class Events:
             self._n += 1
             vid = f"cut_in{self._n}"
             lane = ego_lane + ev.lane_offset
-            front = w.ego_lane_position_m() + ev.gap_m + 4.6
-            w.add_vehicle_here(vid, lane, front, w.ego_speed_mps + ev.rel_speed_mps, "car")
+            # its rear bumper abreast of the ego lane's point gap_m ahead (along the ego's
+            # lane: the next lane's own lane metres are not the ego lane's on a curve), plus
+            # what the ego drives in the step SUMO inserts it (after moving the others)
+            ahead = ev.gap_m + w.ego_speed_mps * w.step_s
+            edges_on, rear = w.abreast_ahead(lane, ahead)
+            speed = w.ego_speed_mps + ev.rel_speed_mps
+            w.add_vehicle_here(vid, lane, rear + CAR_LENGTH_M, speed, "car", edges_on)
             w.hold_speed(vid, w.ego_speed_mps + ev.rel_speed_mps)
             self._lane_change_next.append((vid, ego_lane))
             self._release_at.append((t_s + CUT_IN_HOLD_S, vid))

@@ -1,7 +1,8 @@
 """The track radar in SUMO traffic: every object in its field of view, in its coordinates.
 
 Per scan the objects are the vehicles near the ego (their nearest face: a car ahead by its
-rear bumper, an oncoming one by its front), the parked vehicles beside the road, and the
+rear bumper, an oncoming one by its front; in view when any of that face is, reported at
+its centre), the parked vehicles beside the road, and the
 roadside posts of the clutter model, placed along the real edges of the road (so that on a
 curve a post can stand dead ahead of the radar). Each is turned into the radar's own
 coordinates: range along the ego's heading from its front bumper, lateral offset (positive
@@ -101,6 +102,23 @@ def nearest_face(ego: Pose, o: Other) -> tuple[float, float]:
     return front if front[0] < rear[0] else rear
 
 
+def face_point_nearest_boresight(
+    ego: Pose, o: Other, face: tuple[float, float]
+) -> tuple[float, float]:
+    """The point of the other's facing bumper (centre ``face``, the vehicle's width across
+    its heading) with the least lateral offset, in radar coordinates: the face's centre moved
+    toward the boresight by up to half the width (to it, where the face spans it). What the
+    field of view is tested on: a real radar sees a car whose near corner is in view."""
+    long_m, lat_m = face
+    rel = o.pose.heading_rad - ego.heading_rad
+    # half the face, from its centre to its left corner (radar coordinates)
+    hx, hy = -0.5 * o.width_m * math.sin(rel), 0.5 * o.width_m * math.cos(rel)
+    if abs(hy) < 1e-9:
+        return face
+    t = min(max(-lat_m / hy, -1.0), 1.0)
+    return long_m + t * hx, lat_m + t * hy
+
+
 class TrafficTrackRadar:
     """Same interface as :class:`TrackRadar` (``measure``, ``scans``), objects from the
     world: ``scene()`` gives (ego pose, ego speed, ego's route position, others, parked)."""
@@ -143,8 +161,9 @@ class TrafficTrackRadar:
         p = self.params
         out: list[RadarObject] = []
         for o in others:
-            long_m, lat_m = nearest_face(pose, o)
-            if not self._in_view(long_m, lat_m):
+            face = nearest_face(pose, o)
+            long_m, lat_m = face
+            if not self._in_view(*face_point_nearest_boresight(pose, o, face)):
                 continue
             along = o.speed_mps * math.cos(o.pose.heading_rad - pose.heading_rad)
             obj = RadarObject(o.vehicle_id, long_m, lat_m, along - v_ego, True)

@@ -177,7 +177,10 @@ class TrafficWorld:
         self.truth.record(sim.t_s, ttc, pose.x_m, pose.y_m, sim.ego.position_m, prompt)
 
     def _set_lead(self, sim: Simulation) -> None:
-        lead = self.world.leader
+        """The ground-truth in-path lead (World.in_path_lead: SUMO's leader, or a nearer
+        car whose footprint overlaps the ego's lane): the ICD radar's and one-lead
+        profiles', the ego's driver's and the truth TTC's."""
+        lead = self.world.in_path_lead
         if lead is None:
             sim.lead_visible = False
             sim.lead = LeadState(sim.ego.position_m + 1000.0, sim.ego.speed_mps, 0.0)

@@ -23,6 +23,7 @@ from pathlib import Path
 
 from hil_sim.toml_fields import ScenarioError
 from hil_sim.traffic.demand import EGO_ROUTE, EGO_TYPE, write_routes
+from hil_sim.traffic.geometry import LaneFrame
 from hil_sim.traffic.networks import LANE_WIDTH_M, Layout, build, layout
 from hil_sim.traffic.spec import TrafficSpec
 
@@ -37,6 +38,13 @@ LEADER_RANGE_M = 250.0
 NEAR_M = 200.0
 #: the ego's path curvature: from its lane's points this far behind and ahead
 CURVE_BASE_M = 10.0
+#: a lane's station of a point abreast of another lane's is searched this far either side
+#: (lanes 3.5 m apart differ by 11 m over a half circle; five lanes: 44 m)
+ABREAST_WINDOW_M = 60.0
+#: a car's station along the ego's lane is searched this far either side of its distance
+#: ahead in the ego's frame (250 m into an R 750 m curve they differ by 1.2 m, 3.5 m over
+#: by 1.2 m more)
+LOCATE_WINDOW_M = 8.0
 
 _open: list[World] = []
 
@@ -120,16 +128,24 @@ class World:
         self.t_s = 0.0
         self.ego_distance_m = 0.0
         self.lanes_of_ego_road = self.layout.ego_lanes
-        self.leader: LeaderTruth | None = None
+        self.leader: LeaderTruth | None = None  # SUMO's (in its lane assignment)
+        self.in_path_lead: LeaderTruth | None = None  # its footprint in the ego's lane
         self.ego_pose = Pose(0.0, 0.0, 0.0)
         self.ego_speed_mps = 0.0
         self._lengths: dict[str, tuple[float, float]] = {}
         self._held: dict[str, float] = {}  # vehicle -> speed it is held at (speed mode 0)
         self._taken: set[str] = set()  # vehicles acting every step (take_over)
+        # (the ego's edge and the next, lane) -> the lane's centre line over both, and per
+        # edge (id, where it starts in the frame, SUMO's lane metres per metre of shape)
+        self._frames: dict[
+            tuple[tuple[str, ...], int], tuple[LaneFrame, tuple[tuple[str, float, float], ...]]
+        ] = {}
         self.ego_lane_id = ""
         self._n_routes = 0
         self._heading_rad = 0.0
         self.ego_curvature_1pm = 0.0
+        self._lane = spec.ego_lane  # the ego's lane index (last read off a junction)
+        self._on_junction = False
 
     # -- setting up ------------------------------------------------------------------------
 
@@ -177,10 +193,17 @@ class World:
         )
 
     def add_vehicle_here(
-        self, vid: str, lane: int, front_pos_m: float, speed_mps: float, vtype: str
+        self,
+        vid: str,
+        lane: int,
+        front_pos_m: float,
+        speed_mps: float,
+        vtype: str,
+        edges_on: int = 0,
     ) -> None:
-        """A vehicle on the ego's current edge (its route: the rest of the ego's)."""
-        route = ls.vehicle.getRoute(EGO)[ls.vehicle.getRouteIndex(EGO) :]
+        """A vehicle on the ego's current edge, or ``edges_on`` edges further along its
+        route (its route: the rest of the ego's from there)."""
+        route = ls.vehicle.getRoute(EGO)[ls.vehicle.getRouteIndex(EGO) + edges_on :]
         self._n_routes += 1
         rid = f"r_event{self._n_routes}"
         ls.route.add(rid, list(route))
@@ -225,9 +248,11 @@ class World:
         self.ego_speed_mps = ls.vehicle.getSpeed(EGO)
         self.ego_lane_id = ls.vehicle.getLaneID(EGO)
         edge = ls.vehicle.getRoadID(EGO)
-        if not edge.startswith(":"):  # on a junction's internal lane: the last values
+        self._on_junction = edge.startswith(":")
+        if not self._on_junction:  # on a junction's internal lane: the last values
+            self._lane = ls.vehicle.getLaneIndex(EGO)
             heading, self.ego_curvature_1pm = self._path_at(
-                edge, ls.vehicle.getLanePosition(EGO), ls.vehicle.getLaneIndex(EGO)
+                edge, ls.vehicle.getLanePosition(EGO), self._lane
             )
             self._heading_rad = heading
         self.ego_pose = Pose(x, y, self._heading_rad)
@@ -235,11 +260,62 @@ class World:
         # (SUMO may return a leader beyond the distance asked for)
         if lead is None or not lead[0] or lead[1] > LEADER_RANGE_M:
             self.leader = None
-            return
-        vid, gap = lead
-        self.leader = LeaderTruth(
-            vid, gap, ls.vehicle.getSpeed(vid), ls.vehicle.getAcceleration(vid)
-        )
+        else:
+            vid, gap = lead
+            self.leader = LeaderTruth(
+                vid, gap, ls.vehicle.getSpeed(vid), ls.vehicle.getAcceleration(vid)
+            )
+        self.in_path_lead = self._in_path_lead()
+
+    def _in_path_lead(self) -> LeaderTruth | None:
+        """The nearest vehicle ahead whose footprint overlaps the ego's lane (its lateral
+        extent, from its centre's offset from the lane's centre line, its heading and size,
+        against the lane's half width), or SUMO's leader if that is nearer. SUMO makes a car
+        changing into the ego's lane its leader only when it moves it over, at the lane
+        change's start or midpoint; a car cutting in overlaps the lane, and a real in-path
+        lead is that car, before (seed 643172102 of traffic_highway: SUMO's leader 0.35 s
+        before the impact)."""
+        best = self.leader
+        frame, parts = self._frame(self._lane)
+        s_ego = self._ego_station(frame, parts)
+        half_lane = 0.5 * LANE_WIDTH_M
+        ex, ey = self.ego_pose.x_m, self.ego_pose.y_m
+        c, sn = math.cos(self.ego_pose.heading_rad), math.sin(self.ego_pose.heading_rad)
+        for vid in ls.vehicle.getIDList():
+            if vid == EGO or (best is not None and vid == best.vehicle_id):
+                continue
+            x, y = ls.vehicle.getPosition(vid)
+            dx, dy = x - ex, y - ey
+            ahead = dx * c + dy * sn
+            if not 0.0 < ahead < LEADER_RANGE_M + 10.0 or abs(dy * c - dx * sn) > 0.1 * ahead + 8.0:
+                continue
+            size = self._lengths.get(vid)
+            if size is None:
+                size = self._lengths[vid] = (ls.vehicle.getLength(vid), ls.vehicle.getWidth(vid))
+            length, width = size
+            h = heading_of(ls.vehicle.getAngle(vid))
+            mx, my = x - 0.5 * length * math.cos(h), y - 0.5 * length * math.sin(h)
+            s_mid, lat = frame.locate(mx, my, s_ego + ahead, LOCATE_WINDOW_M)
+            _px, _py, lane_h = frame.point_at(s_mid)
+            dh = h - lane_h
+            half_lat = abs(0.5 * length * math.sin(dh)) + abs(0.5 * width * math.cos(dh))
+            half_long = abs(0.5 * length * math.cos(dh)) + abs(0.5 * width * math.sin(dh))
+            gap = s_mid - half_long - s_ego
+            if gap <= 0.0 or abs(lat) - half_lat >= half_lane:
+                continue
+            if best is None or (gap, vid) < (best.gap_m, best.vehicle_id):
+                best = LeaderTruth(
+                    vid, gap, ls.vehicle.getSpeed(vid), ls.vehicle.getAcceleration(vid)
+                )
+        return best if best is not None and best.gap_m <= LEADER_RANGE_M else None
+
+    def along_ego_lane(self, x_m: float, y_m: float) -> tuple[float, float]:
+        """(metres ahead of the ego's front bumper along its lane, offset from the lane's
+        centre line positive left) of a world point on the ego's edge or the next."""
+        frame, parts = self._frame(self._lane)
+        s_ego = self._ego_station(frame, parts)
+        s, lat = frame.locate(x_m, y_m)
+        return s - s_ego, lat
 
     def _path_at(self, edge: str, pos_m: float, lane: int) -> tuple[float, float]:
         """(heading, signed curvature, positive left) of the lane at ``pos_m``: the circle
@@ -330,6 +406,57 @@ class World:
 
     def ego_edge(self) -> str:
         return str(ls.vehicle.getRoadID(EGO))
+
+    def abreast_ahead(self, lane: int, ahead_m: float) -> tuple[int, float]:
+        """Where in ``lane`` is abreast of the ego lane's centre ``ahead_m`` ahead of the
+        ego's front bumper, measured along the ego's lane: (edges on from the ego's along
+        its route, SUMO's lane position there). SUMO gives every lane of an edge the edge's
+        length, so on a curve the same lane position is not abreast in two lanes (on the
+        oval's R 750 m half circles the next lane's was up to 5.3 m behind)."""
+        own, own_parts = self._frame(self._lane)
+        s_ego = self._ego_station(own, own_parts)
+        px, py, _h = own.point_at(s_ego + ahead_m)
+        frame, parts = self._frame(lane)
+        s, _lat = frame.locate(px, py, s_ego + ahead_m, ABREAST_WINDOW_M)
+        for k in range(len(parts) - 1, -1, -1):
+            _edge, start, per_m = parts[k]
+            if s >= start or k == 0:
+                return k, (s - start) * per_m
+        raise AssertionError("unreachable")  # pragma: no cover
+
+    def _ego_station(self, frame: LaneFrame, parts: tuple[tuple[str, float, float], ...]) -> float:
+        """The ego's front bumper's station in the frame of its lane (from its lane
+        position in SUMO's metres, then its point)."""
+        x, y = ls.vehicle.getPosition(EGO)
+        if self._on_junction:  # (its lane position is the internal lane's)
+            return frame.locate(x, y)[0]
+        hint = ls.vehicle.getLanePosition(EGO) / parts[0][2]
+        return frame.locate(x, y, hint, ABREAST_WINDOW_M)[0]
+
+    def _frame(self, lane: int) -> tuple[LaneFrame, tuple[tuple[str, float, float], ...]]:
+        """``lane``'s centre line over the ego's edge and the next one of its route (where
+        that has the lane), and per edge (id, start in the frame, lane metres per metre)."""
+        route = ls.vehicle.getRoute(EGO)
+        i = ls.vehicle.getRouteIndex(EGO)
+        edges = tuple(route[i : i + 2])
+        key = (edges, lane)
+        hit = self._frames.get(key)
+        if hit is not None:
+            return hit
+        pts: list[tuple[float, float]] = []
+        parts: list[tuple[str, float, float]] = []
+        start = 0.0
+        for edge in edges:
+            if lane >= ls.edge.getLaneNumber(edge):
+                break
+            shape = self.lane_shape(edge, lane)
+            line = LaneFrame(shape)
+            parts.append((edge, start, ls.lane.getLength(f"{edge}_{lane}") / line.length_m))
+            pts.extend(shape if not pts else shape[1:])
+            start = LaneFrame(pts).length_m
+        out = (LaneFrame(pts), tuple(parts))
+        self._frames[key] = out
+        return out
 
     # -- geometry of the road --------------------------------------------------------------
 

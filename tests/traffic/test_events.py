@@ -76,7 +76,9 @@ def test_a_cut_in_is_braked_for_as_its_scripted_twin() -> None:
     tr = res.sim.trace
     first = next(k for k, seen in enumerate(tr.lead_visible) if seen)
     assert tr.t_s[first] > 2.0  # the car becomes the lead during its lane change
-    assert tr.gap_m[first] == pytest.approx(18.0, abs=2.0)  # where the twin's appears
+    # once its footprint overlaps the ego's lane (21.9 m), before SUMO's leader (17.4 m,
+    # where the twin's appears: 18 m)
+    assert tr.gap_m[first] == pytest.approx(21.9, abs=1.0)
     assert {s for _t, s in rep["state_sequence"]} & BRAKING, describe(res)
     assert not twin.report["collision"] and not rep["collision"], describe(res)
 
