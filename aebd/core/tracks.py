@@ -265,8 +265,8 @@ class TrackMemory:
         anchor_rel_speed_mps: float,
         mid_t_s: float,
         mid_rel_speed_mps: float,
-        path_dy_m: float = 0.0,
-        lat_speed_mps: float = 0.0,
+        path_dy_m: float,
+        lat_speed_mps: float,
     ) -> None:
         object.__setattr__(self, "track_id", track_id)
         object.__setattr__(self, "last_t_s", last_t_s)
