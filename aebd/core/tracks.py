@@ -546,12 +546,13 @@ def _eligible(
         return False
     dy = m.lat_dist_m - path_offset_m(params, curvature_pm, x)
     keep = params.keep_half_width_m
-    if not (-keep <= dy <= keep):
-        return path_settled and _entering(params, m, dy, is_lead)
-    if lead_pred is not None and _near(params, lead_pred, m):
+    inside_keep = -keep <= dy <= keep
+    if inside_keep and lead_pred is not None and _near(params, lead_pred, m):
         return True
     if path_settled and _entering(params, m, dy, is_lead):
         return True
+    if not inside_keep:
+        return False
     half = keep if is_lead else params.enter_half_width_m
     if not (-half <= dy <= half) or m.hits < params.confirm_samples:
         return False
